@@ -1,0 +1,1 @@
+# The navcal executable is added once app/main.cpp exists.

@@ -1,0 +1,9 @@
+add_library(navcal_core
+  src/time.cpp
+  src/orientation.cpp
+  src/earth.cpp
+  src/imu_error_model.cpp
+)
+add_library(navcal::core ALIAS navcal_core)
+target_include_directories(navcal_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(navcal_core PUBLIC Eigen3::Eigen PRIVATE PkgConfig::GeographicLib)

@@ -1,0 +1,178 @@
+#pragma once
+// Repositories over the schema. Job state and results are written with
+// synchronous=FULL; nothing that is evidence (samples, results, audit) is
+// updated in place.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "navcal/core/imu_sample.hpp"
+#include "navcal/db/database.hpp"
+
+namespace navcal::db {
+
+// ---- jobs -------------------------------------------------------------------
+struct JobRow {
+  std::int64_t id = 0;
+  std::string station;
+  std::string state;          ///< queued, running, done, failed, cancelled, interrupted
+  double progress = 0;        ///< 0…1
+  std::string message;        ///< what the job is doing now, or why it failed
+  std::string request_json;   ///< the request as accepted (normalised, defaults filled)
+  std::string created_by;
+  std::int64_t created_at_ms = 0;   ///< Unix ms
+  std::int64_t started_at_ms = 0;   ///< 0 until started
+  std::int64_t finished_at_ms = 0;  ///< 0 until finished
+};
+
+class JobRepository {
+ public:
+  explicit JobRepository(std::shared_ptr<Database> db) : db_(std::move(db)) {}
+  std::int64_t create(const std::string& station, const std::string& request_json, const std::string& created_by);
+  std::optional<JobRow> get(std::int64_t id) const;
+  /// Newest first; `before_id` > 0 continues a page (cursor = last id seen).
+  std::vector<JobRow> list(int limit, std::int64_t before_id = 0) const;
+  /// Oldest queued job of a station, if any.
+  std::optional<JobRow> next_queued(const std::string& station) const;
+  void set_state(std::int64_t id, const std::string& state, const std::string& message);
+  void set_progress(std::int64_t id, double progress, const std::string& message);
+  /// At start-up: every job left `running` becomes `interrupted` (returns their ids).
+  std::vector<std::int64_t> mark_running_interrupted();
+
+ private:
+  std::shared_ptr<Database> db_;
+};
+
+// ---- procedure steps ----------------------------------------------------------
+struct StepRow {
+  std::int64_t id = 0;
+  std::int64_t job_id = 0;
+  int seq = 0;                    ///< order within the job
+  std::string item;               ///< "scale_factor", …
+  std::string kind;               ///< "rate", "four_position", "six_position", "static"
+  std::string orientation;        ///< "+x" … "-z"
+  double heading_deg = 0;         ///< table azimuth
+  double rate_dps = 0;            ///< table rate about the vertical
+  core::GpsTimeNs t_start_ns = 0; ///< recording window by device time tags
+  core::GpsTimeNs t_end_ns = 0;
+  std::string params_json;        ///< turns, settling, …
+};
+
+class StepRepository {
+ public:
+  explicit StepRepository(std::shared_ptr<Database> db) : db_(std::move(db)) {}
+  std::int64_t add(const StepRow& s);
+  std::vector<StepRow> for_job(std::int64_t job_id) const;
+
+ private:
+  std::shared_ptr<Database> db_;
+};
+
+// ---- raw samples (the technical record; append-only) ---------------------------
+/// Blocks of IMU samples stored columnar per stream; each block keeps its time span.
+class SampleStore {
+ public:
+  explicit SampleStore(std::shared_ptr<Database> db) : db_(std::move(db)) {}
+  /// Appends one block (samples in arrival order). Returns the block id.
+  std::int64_t append_imu(std::int64_t job_id, const std::string& stream, std::span<const core::ImuSample> block);
+  /// Samples whose device time is in [t0, t1], in stored order.
+  std::vector<core::ImuSample> read_imu(std::int64_t job_id, const std::string& stream,
+                                        core::GpsTimeNs t0, core::GpsTimeNs t1) const;
+  std::int64_t count_imu(std::int64_t job_id, const std::string& stream) const;
+  /// SHA-256 (hex) over every block of the job's record in order: ties results to data.
+  std::string record_hash(std::int64_t job_id) const;
+
+ private:
+  std::shared_ptr<Database> db_;
+};
+
+// ---- results ----------------------------------------------------------------------
+struct ResultRow {
+  std::int64_t id = 0;
+  std::int64_t job_id = 0;
+  std::string item;        ///< "scale_factor"
+  std::string axis;        ///< "x", "y", "z" (or "" when not per axis)
+  std::string quantity;    ///< "K", "K_error_ppm", "nonlinearity_ppm", "asymmetry_ppm"
+  double value = 0;
+  std::string unit;        ///< "1", "ppm", …
+  double U = 0;            ///< expanded uncertainty (NaN when not stated)
+  double k = 2;
+  std::string estimator_version;
+  std::string params_json;
+  std::string record_hash;
+  std::string budget_json; ///< the uncertainty budget's components
+};
+
+class ResultRepository {
+ public:
+  explicit ResultRepository(std::shared_ptr<Database> db) : db_(std::move(db)) {}
+  void add(const std::vector<ResultRow>& rows);   ///< one transaction
+  std::vector<ResultRow> for_job(std::int64_t job_id) const;
+
+ private:
+  std::shared_ptr<Database> db_;
+};
+
+// ---- people and credentials ---------------------------------------------------------
+struct UserRow {
+  std::int64_t id = 0;
+  std::string username;
+  std::string password_hash;   ///< libsodium crypto_pwhash_str
+  std::string role;            ///< operator, reviewer, admin
+};
+
+struct TokenRow {
+  std::int64_t id = 0;
+  std::string name;
+  std::string role;
+  std::string token_hash;      ///< hex of a keyed BLAKE2b of the token; the token itself is never stored
+  std::int64_t created_at_ms = 0;
+  bool revoked = false;
+};
+
+struct SessionRow {
+  std::string id_hash;         ///< hash of the cookie value
+  std::int64_t user_id = 0;
+  std::string csrf_token;
+  std::int64_t expires_at_ms = 0;
+};
+
+class AuthRepository {
+ public:
+  explicit AuthRepository(std::shared_ptr<Database> db) : db_(std::move(db)) {}
+  std::int64_t add_user(const std::string& username, const std::string& password_hash, const std::string& role);
+  std::optional<UserRow> user_by_name(const std::string& username) const;
+  std::optional<UserRow> user_by_id(std::int64_t id) const;
+  std::int64_t count_users() const;
+
+  std::int64_t add_token(const std::string& name, const std::string& role, const std::string& token_hash);
+  std::optional<TokenRow> token_by_hash(const std::string& token_hash) const;
+
+  void add_session(const SessionRow& s);
+  std::optional<SessionRow> session(const std::string& id_hash, std::int64_t now_ms) const;
+  void delete_session(const std::string& id_hash);
+
+  /// A per-installation secret (created on first use, 32 random bytes, hex).
+  std::string server_secret();
+
+ private:
+  std::shared_ptr<Database> db_;
+};
+
+// ---- audit log (append-only, hash-chained) --------------------------------------------
+class AuditLog {
+ public:
+  explicit AuditLog(std::shared_ptr<Database> db) : db_(std::move(db)) {}
+  /// hash_i = SHA-256(hash_{i−1} | time | actor | action | detail).
+  void append(const std::string& actor, const std::string& action, const std::string& detail);
+  /// Recomputes the chain; false when any row was altered or removed.
+  bool verify() const;
+
+ private:
+  std::shared_ptr<Database> db_;
+};
+
+}  // namespace navcal::db

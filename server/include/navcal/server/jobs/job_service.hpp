@@ -1,0 +1,49 @@
+#pragma once
+// The jobs service the routes call: validation, queueing per station, runners,
+// progress events, results. Routes stay thin functions over this.
+#include <cstdint>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "navcal/server/event_bus.hpp"
+
+namespace navcal::db { class Database; }
+
+namespace navcal::server::jobs {
+
+struct Station;  // defined in station.hpp
+
+class JobService {
+ public:
+  JobService(std::shared_ptr<db::Database> db, EventBus& events);
+  ~JobService();
+
+  /// Registers a station and starts its runner thread. Call before serving.
+  void add_station(std::shared_ptr<Station> station);
+  /// Stops the runners (the running job's devices are left safe, the job interrupted).
+  void shutdown() noexcept;
+
+  /// POST /api/v1/jobs. Validates (throws ApiError 400/404 naming the field),
+  /// normalises (defaults filled), stores, queues. Returns the job JSON ({"id", "state", …}).
+  nlohmann::json create(const nlohmann::json& body, const std::string& user);
+  /// GET /api/v1/jobs/{id} → {"id","station","state","progress","message","items","params","created_at",…}; 404 ApiError.
+  nlohmann::json get(std::int64_t id) const;
+  /// GET /api/v1/jobs?limit=&cursor= → {"jobs": [...], "next_cursor": "…"|null}.
+  nlohmann::json list(int limit, const std::string& cursor) const;
+  /// GET /api/v1/jobs/{id}/results → {"results": [{"item","axis","quantity","value","unit","U","k"}, …]}.
+  nlohmann::json results(std::int64_t id) const;
+  /// POST /api/v1/jobs/{id}/cancel → job JSON.
+  nlohmann::json cancel(std::int64_t id, const std::string& user);
+  /// GET /api/v1/stations → {"stations": [{"id","name","state","current_job", "devices": [...]}, …]}.
+  nlohmann::json stations() const;
+  /// GET /api/v1/stations/{id}; 404 ApiError.
+  nlohmann::json station(const std::string& id) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace navcal::server::jobs

@@ -1,0 +1,6 @@
+add_subdirectory(core)
+add_subdirectory(drivers)
+add_subdirectory(db)
+add_subdirectory(api)
+add_subdirectory(server)
+add_subdirectory(system)

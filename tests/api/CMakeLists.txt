@@ -1,0 +1,1 @@
+# tests for api are added by their owners

@@ -1,0 +1,1 @@
+# tests for db are added by their owners

@@ -1,0 +1,1 @@
+# tests for drivers are added by their owners

@@ -1,0 +1,1 @@
+# tests for server are added by their owners

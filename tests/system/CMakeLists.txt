@@ -1,0 +1,1 @@
+# tests for system are added by their owners
