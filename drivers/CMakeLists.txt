@@ -1,4 +1,9 @@
-add_library(navcal_drivers INTERFACE)
+add_library(navcal_drivers src/caltt3.cpp)
 add_library(navcal::drivers ALIAS navcal_drivers)
-target_include_directories(navcal_drivers INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(navcal_drivers INTERFACE navcal::core)
+target_include_directories(navcal_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(navcal_drivers
+  PUBLIC navcal::core
+  PRIVATE PkgConfig::modbus Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
+# Sources of the turntable side and of the terminal side.
+include(turntable.cmake OPTIONAL)
+include(terminal.cmake OPTIONAL)

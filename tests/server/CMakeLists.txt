@@ -1,1 +1,3 @@
-# tests for server are added by their owners
+# HTTP/WebSocket tests and jobs tests, each its own binary.
+include(http_tests.cmake OPTIONAL)
+include(jobs_tests.cmake OPTIONAL)
