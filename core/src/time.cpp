@@ -1,12 +1,18 @@
 #include "navcal/core/time.hpp"
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace navcal::core {
 
 GpsTimeNs gps_time_from_week_tow(int week, double tow_s) {
   if (week < 0) throw std::invalid_argument("GPS week must be ≥ 0, got " + std::to_string(week));
+  // Weeks whose ns count would overflow int64 (from week 15250, year 2272) are rejected:
+  // the multiplication below would otherwise be undefined behaviour.
+  constexpr std::int64_t week_ns = kSecondsPerWeek * kNsPerSecond;
+  if (week >= std::numeric_limits<std::int64_t>::max() / week_ns)
+    throw std::invalid_argument("GPS week " + std::to_string(week) + " is beyond the int64 ns time scale");
   if (!(tow_s >= 0.0 && tow_s < static_cast<double>(kSecondsPerWeek)))
     throw std::invalid_argument("GPS seconds of week must be within [0, 604800), got " + std::to_string(tow_s));
   // Round the TOW to whole nanoseconds: text formats carry at most ns resolution.
