@@ -83,6 +83,23 @@ class SampleStore {
                                         core::GpsTimeNs t0, core::GpsTimeNs t1) const;
   std::int64_t count_imu(std::int64_t job_id, const std::string& stream) const;
   /// SHA-256 (hex) over every block of the job's record in order: ties results to data.
+  ///
+  /// Recomputable by a third party from the imu_blocks table alone:
+  ///   SHA-256 over the concatenation, for each block of the job ordered by
+  ///   stream (bytewise, SQLite's BINARY collation) then seq ascending, of
+  ///     u32 LE  byte length of the stream name
+  ///     bytes   stream name (UTF-8, no terminator)
+  ///     i64 LE  seq (0 for a stream's first block, then 1, 2, …)
+  ///     u64 LE  byte length of the payload
+  ///     bytes   payload, exactly as stored
+  ///   printed as 64 lowercase hex digits. A job without blocks hashes the empty
+  ///   input (e3b0c442…b855).
+  ///
+  /// Payload, format 1 (all little-endian, n = number of samples = (bytes − 1) / 80):
+  ///   u8 format version (1), then the columns in this order, n values each:
+  ///   i64 device_time_ns, i64 host_steady_ns, i64 host_system_ns,
+  ///   f64 gyro x, f64 gyro y, f64 gyro z [rad/s], f64 accel x, y, z [m/s²],
+  ///   f64 temperature [°C]; f64 = IEEE-754 binary64 bit pattern (NaN kept as stored).
   std::string record_hash(std::int64_t job_id) const;
 
  private:
@@ -150,6 +167,8 @@ class AuthRepository {
 
   std::int64_t add_token(const std::string& name, const std::string& role, const std::string& token_hash);
   std::optional<TokenRow> token_by_hash(const std::string& token_hash) const;
+  /// Marks a token revoked (it stays on record); throws DbError when there is no such token.
+  void revoke_token(std::int64_t id);
 
   void add_session(const SessionRow& s);
   std::optional<SessionRow> session(const std::string& id_hash, std::int64_t now_ms) const;
@@ -166,9 +185,14 @@ class AuthRepository {
 class AuditLog {
  public:
   explicit AuditLog(std::shared_ptr<Database> db) : db_(std::move(db)) {}
-  /// hash_i = SHA-256(hash_{i−1} | time | actor | action | detail).
+  /// hash_i = SHA-256(hash_{i−1} | time | actor | action | detail), byte for byte:
+  ///   32 bytes  hash_{i−1} (raw, not hex; 32 zero bytes before the first row)
+  ///   i64 LE    time_ms (Unix ms)
+  ///   then actor, action, detail, each as u32 LE byte length + UTF-8 bytes.
+  /// Stored as lowercase hex in audit_log.prev_hash and audit_log.hash; seq runs 1, 2, 3, …
   void append(const std::string& actor, const std::string& action, const std::string& detail);
-  /// Recomputes the chain; false when any row was altered or removed.
+  /// Recomputes the chain; false when any row was altered or removed (a gap in
+  /// seq, a broken link, a wrong hash, or rows missing after the last one kept).
   bool verify() const;
 
  private:

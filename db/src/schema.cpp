@@ -1,0 +1,151 @@
+#include "schema.hpp"
+
+#include <array>
+
+namespace navcal::db::detail {
+namespace {
+
+// v1. Conventions: times are Unix ms (…_at_ms) or GPS-epoch ns (…_ns);
+// AUTOINCREMENT where an id is a public reference (jobs, blocks, results,
+// audit seq) so that an id is never reused. Evidence tables (job_steps,
+// imu_blocks, results, audit_log) refuse UPDATE and DELETE by trigger.
+constexpr std::string_view kV1 = R"sql(
+CREATE TABLE jobs (
+  id             INTEGER PRIMARY KEY AUTOINCREMENT,
+  station        TEXT    NOT NULL CHECK (station <> ''),
+  state          TEXT    NOT NULL CHECK (state <> ''),
+  progress       REAL    NOT NULL DEFAULT 0 CHECK (progress >= 0 AND progress <= 1),
+  message        TEXT    NOT NULL DEFAULT '',
+  request_json   TEXT    NOT NULL,
+  created_by     TEXT    NOT NULL,
+  created_at_ms  INTEGER NOT NULL,
+  started_at_ms  INTEGER NOT NULL DEFAULT 0,
+  finished_at_ms INTEGER NOT NULL DEFAULT 0
+);
+-- next_queued: oldest queued job of a station; mark_running_interrupted: by state.
+CREATE INDEX jobs_station_state ON jobs (station, state, id);
+CREATE INDEX jobs_state ON jobs (state);
+
+CREATE TABLE job_steps (
+  id           INTEGER PRIMARY KEY AUTOINCREMENT,
+  job_id       INTEGER NOT NULL REFERENCES jobs (id),
+  seq          INTEGER NOT NULL,
+  item         TEXT    NOT NULL,
+  kind         TEXT    NOT NULL,
+  orientation  TEXT    NOT NULL,
+  heading_deg  REAL    NOT NULL,
+  rate_dps     REAL    NOT NULL,
+  t_start_ns   INTEGER NOT NULL,
+  t_end_ns     INTEGER NOT NULL,
+  params_json  TEXT    NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  UNIQUE (job_id, seq)
+);
+
+-- One row per block of IMU samples of one stream, columnar payload (format in
+-- repositories.hpp). t_first/t_last are the first and last samples' device
+-- times in arrival order; t_min/t_max bound every sample of the block (they
+-- differ from first/last only when device time steps backwards), and are what
+-- a time-range read selects blocks by.
+CREATE TABLE imu_blocks (
+  id            INTEGER PRIMARY KEY AUTOINCREMENT,
+  job_id        INTEGER NOT NULL REFERENCES jobs (id),
+  stream        TEXT    NOT NULL CHECK (stream <> ''),
+  seq           INTEGER NOT NULL CHECK (seq >= 0),
+  t_first_ns    INTEGER NOT NULL,
+  t_last_ns     INTEGER NOT NULL,
+  t_min_ns      INTEGER NOT NULL,
+  t_max_ns      INTEGER NOT NULL CHECK (t_max_ns >= t_min_ns),
+  n             INTEGER NOT NULL CHECK (n > 0),
+  payload       BLOB    NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  UNIQUE (job_id, stream, seq)
+);
+CREATE INDEX imu_blocks_span ON imu_blocks (job_id, stream, t_max_ns);
+
+CREATE TABLE results (
+  id                INTEGER PRIMARY KEY AUTOINCREMENT,
+  job_id            INTEGER NOT NULL REFERENCES jobs (id),
+  item              TEXT    NOT NULL,
+  axis              TEXT    NOT NULL,
+  quantity          TEXT    NOT NULL,
+  value             REAL    NOT NULL,
+  unit              TEXT    NOT NULL,
+  expanded_u        REAL,             -- NULL: not stated
+  coverage_k        REAL,             -- NULL: not stated
+  estimator_version TEXT    NOT NULL,
+  params_json       TEXT    NOT NULL,
+  record_hash       TEXT    NOT NULL,
+  budget_json       TEXT    NOT NULL,
+  created_at_ms     INTEGER NOT NULL
+);
+CREATE INDEX results_job ON results (job_id, id);
+
+CREATE TABLE users (
+  id            INTEGER PRIMARY KEY AUTOINCREMENT,
+  username      TEXT    NOT NULL UNIQUE CHECK (username <> ''),
+  password_hash TEXT    NOT NULL,
+  role          TEXT    NOT NULL CHECK (role IN ('operator', 'reviewer', 'admin')),
+  created_at_ms INTEGER NOT NULL
+);
+
+CREATE TABLE tokens (
+  id            INTEGER PRIMARY KEY AUTOINCREMENT,
+  name          TEXT    NOT NULL,
+  role          TEXT    NOT NULL CHECK (role <> ''),
+  token_hash    TEXT    NOT NULL UNIQUE,
+  created_at_ms INTEGER NOT NULL,
+  revoked       INTEGER NOT NULL DEFAULT 0 CHECK (revoked IN (0, 1))
+);
+
+CREATE TABLE sessions (
+  id_hash       TEXT    PRIMARY KEY,
+  user_id       INTEGER NOT NULL REFERENCES users (id) ON DELETE CASCADE,
+  csrf_token    TEXT    NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  expires_at_ms INTEGER NOT NULL
+) WITHOUT ROWID;
+CREATE INDEX sessions_expiry ON sessions (expires_at_ms);
+
+CREATE TABLE settings (
+  key   TEXT PRIMARY KEY,
+  value TEXT NOT NULL
+) WITHOUT ROWID;
+
+CREATE TABLE audit_log (
+  seq       INTEGER PRIMARY KEY AUTOINCREMENT,
+  time_ms   INTEGER NOT NULL,
+  actor     TEXT    NOT NULL,
+  action    TEXT    NOT NULL,
+  detail    TEXT    NOT NULL,
+  prev_hash TEXT    NOT NULL,
+  hash      TEXT    NOT NULL
+);
+
+CREATE TRIGGER job_steps_append_only_update BEFORE UPDATE ON job_steps
+BEGIN SELECT RAISE(ABORT, 'job_steps is append-only: a recorded step is never rewritten'); END;
+CREATE TRIGGER job_steps_append_only_delete BEFORE DELETE ON job_steps
+BEGIN SELECT RAISE(ABORT, 'job_steps is append-only: a recorded step is never deleted'); END;
+CREATE TRIGGER imu_blocks_append_only_update BEFORE UPDATE ON imu_blocks
+BEGIN SELECT RAISE(ABORT, 'imu_blocks is append-only: the raw record is never rewritten'); END;
+CREATE TRIGGER imu_blocks_append_only_delete BEFORE DELETE ON imu_blocks
+BEGIN SELECT RAISE(ABORT, 'imu_blocks is append-only: the raw record is never deleted'); END;
+CREATE TRIGGER results_append_only_update BEFORE UPDATE ON results
+BEGIN SELECT RAISE(ABORT, 'results is append-only: an amendment is a new result row'); END;
+CREATE TRIGGER results_append_only_delete BEFORE DELETE ON results
+BEGIN SELECT RAISE(ABORT, 'results is append-only: a result is never deleted'); END;
+CREATE TRIGGER audit_log_append_only_update BEFORE UPDATE ON audit_log
+BEGIN SELECT RAISE(ABORT, 'audit_log is append-only: an entry is never rewritten'); END;
+CREATE TRIGGER audit_log_append_only_delete BEFORE DELETE ON audit_log
+BEGIN SELECT RAISE(ABORT, 'audit_log is append-only: an entry is never deleted'); END;
+)sql";
+
+constexpr std::array kMigrations = {
+    Migration{1, "jobs, steps, IMU record store, results, users/tokens/sessions, settings, audit log", kV1},
+};
+
+}  // namespace
+
+std::span<const Migration> migrations() { return kMigrations; }
+
+}  // namespace navcal::db::detail

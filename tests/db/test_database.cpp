@@ -1,0 +1,204 @@
+// Connection settings, migrations, statements and transactions.
+#include "test_support.hpp"
+
+namespace navcal::db::test {
+namespace {
+
+using DatabaseTest = DbTest;
+
+TEST_F(DatabaseTest, FileDatabaseRunsInWalModeWithSynchronousFull) {
+  // Guards the durability settings the technical record relies on (DESIGN "Data").
+  auto mode = db->prepare("PRAGMA journal_mode");
+  ASSERT_TRUE(mode.step());
+  EXPECT_EQ(mode.col_text(0), "wal");
+  EXPECT_EQ(scalar(*db, "PRAGMA synchronous"), 2) << "2 is FULL";
+  EXPECT_EQ(scalar(*db, "PRAGMA foreign_keys"), 1);
+  EXPECT_EQ(scalar(*db, "PRAGMA busy_timeout"), 5000);
+}
+
+TEST_F(DatabaseTest, NewFileIsAtTheLatestSchemaVersion) {
+  EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
+  EXPECT_EQ(db->schema_version(), 1);
+  for (const char* table : {"jobs", "job_steps", "imu_blocks", "results", "users", "tokens", "sessions", "settings",
+                            "audit_log", "schema_migrations"}) {
+    auto st = db->prepare("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = ?");
+    st.bind(1, table);
+    ASSERT_TRUE(st.step());
+    EXPECT_EQ(st.col_int(0), 1) << table;
+  }
+}
+
+TEST_F(DatabaseTest, ReopeningAnExistingFileAppliesNothing) {
+  const auto applied_at = scalar(*db, "SELECT applied_at_ms FROM schema_migrations WHERE version = 1");
+  const auto id = JobRepository(db).create("st1", "{}", "alice");
+  reopen();
+  EXPECT_EQ(db->schema_version(), 1);
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 1);
+  EXPECT_EQ(scalar(*db, "SELECT applied_at_ms FROM schema_migrations WHERE version = 1"), applied_at);
+  ASSERT_TRUE(JobRepository(db).get(id).has_value()) << "data survives reopen";
+  reopen();
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 1);
+}
+
+TEST_F(DatabaseTest, FileFromANewerSchemaIsRefused) {
+  db->exec("INSERT INTO schema_migrations (version, description, applied_at_ms) VALUES (99, 'from the future', 0)");
+  db.reset();
+  try {
+    Database::open(path);
+    FAIL() << "a newer schema must be refused";
+  } catch (const DbError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("newer"), std::string::npos) << what;
+    EXPECT_NE(what.find("99"), std::string::npos) << what;
+    EXPECT_NE(what.find(path), std::string::npos) << what;
+  }
+}
+
+TEST(DatabaseOpen, MissingDirectoryGivesAnErrorNamingThePath) {
+  const std::string bad = "/nonexistent-navcal-dir/deeper/navcal.db";
+  try {
+    Database::open(bad);
+    FAIL() << "opening in a missing directory must fail";
+  } catch (const DbError& e) {
+    EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    EXPECT_NE(e.code(), 0);
+  }
+}
+
+TEST(DatabaseOpen, FileThatIsNotADatabaseIsRefused) {
+  TempDir dir;
+  const auto p = dir.file("junk.db");
+  {
+    std::FILE* f = std::fopen(p.c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    const std::string junk(4096, 'x');
+    std::fwrite(junk.data(), 1, junk.size(), f);
+    std::fclose(f);
+  }
+  try {
+    Database::open(p);
+    FAIL() << "a non-database file must be refused";
+  } catch (const DbError& e) {
+    EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+  }
+}
+
+TEST(DatabaseOpen, InMemoryDatabaseIsMigrated) {
+  auto db = Database::open(":memory:");
+  EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
+  EXPECT_GT(JobRepository(db).create("st1", "{}", "t"), 0);
+}
+
+TEST_F(DatabaseTest, StatementBindsOneBasedAndReadsZeroBasedColumns) {
+  auto st = db->prepare("SELECT ?1, ?2, ?3, ?4, ?5");
+  const std::uint8_t blob[] = {0, 1, 2, 255};
+  st.bind(1, std::int64_t{-7}).bind(2, 2.5).bind(3, "text").bind_blob(4, blob, sizeof blob).bind_null(5);
+  ASSERT_TRUE(st.step());
+  EXPECT_EQ(st.col_int(0), -7);
+  EXPECT_EQ(st.col_double(1), 2.5);
+  EXPECT_EQ(st.col_text(2), "text");
+  EXPECT_EQ(st.col_blob(3), (std::vector<std::uint8_t>{0, 1, 2, 255}));
+  EXPECT_TRUE(st.col_is_null(4));
+  EXPECT_FALSE(st.step());
+  // Reset keeps the bindings, as in SQLite.
+  st.reset();
+  ASSERT_TRUE(st.step());
+  EXPECT_EQ(st.col_int(0), -7);
+}
+
+TEST_F(DatabaseTest, EmptyTextAndBlobStayEmptyNotNull) {
+  auto st = db->prepare("SELECT ?1 IS NULL, length(?1), ?2 IS NULL, length(?2)");
+  st.bind(1, std::string_view{}).bind_blob(2, nullptr, 0);
+  ASSERT_TRUE(st.step());
+  EXPECT_EQ(st.col_int(0), 0);
+  EXPECT_EQ(st.col_int(1), 0);
+  EXPECT_EQ(st.col_int(2), 0);
+  EXPECT_EQ(st.col_int(3), 0);
+}
+
+TEST_F(DatabaseTest, SqlErrorsBecomeDbErrorsWithSqliteMessage) {
+  try {
+    db->prepare("SELEC 1");
+    FAIL();
+  } catch (const DbError& e) {
+    EXPECT_NE(std::string(e.what()).find("syntax error"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("SELEC 1"), std::string::npos) << e.what();
+  }
+  auto st = db->prepare("SELECT ?");
+  EXPECT_THROW(st.bind(2, std::int64_t{1}), DbError) << "bind index beyond the parameters";
+  EXPECT_THROW(st.bind(0, std::int64_t{1}), DbError) << "bind indices are 1-based";
+  EXPECT_THROW((void)st.col_int(0), DbError) << "no current row";
+  st.bind(1, 1);
+  ASSERT_TRUE(st.step());
+  EXPECT_THROW((void)st.col_int(1), DbError) << "column beyond the result";
+  EXPECT_THROW(db->prepare("SELECT 1; SELECT 2"), DbError) << "a second statement would be ignored silently";
+  EXPECT_THROW(db->exec("INSERT INTO no_such_table VALUES (1)"), DbError);
+}
+
+TEST_F(DatabaseTest, ConstraintErrorsCarryTheExtendedCode) {
+  JobRepository jobs(db);
+  try {
+    SampleStore(db).append_imu(12345, "imu", make_block(0, 2));
+    FAIL() << "a block for a job that does not exist";
+  } catch (const DbError& e) {
+    EXPECT_EQ(e.code(), 787) << "SQLITE_CONSTRAINT_FOREIGNKEY; " << e.what();
+    EXPECT_NE(std::string(e.what()).find("job 12345"), std::string::npos) << "says what it was doing: " << e.what();
+    EXPECT_NE(std::string(e.what()).find("FOREIGN KEY"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(DatabaseTest, TransactionRollsBackUnlessCommitted) {
+  JobRepository jobs(db);
+  {
+    Database::Transaction tx(*db);
+    jobs.create("st1", "{}", "a");
+  }
+  EXPECT_TRUE(jobs.list(10).empty());
+  {
+    Database::Transaction tx(*db);
+    jobs.create("st1", "{}", "a");
+    tx.commit();
+    EXPECT_THROW(tx.commit(), DbError);
+  }
+  EXPECT_EQ(jobs.list(10).size(), 1u);
+}
+
+TEST_F(DatabaseTest, NestedTransactionsAreSavepoints) {
+  JobRepository jobs(db);
+  {
+    Database::Transaction outer(*db);
+    jobs.create("st1", "{}", "kept");
+    {
+      Database::Transaction inner(*db);
+      jobs.create("st1", "{}", "dropped");
+    }
+    {
+      Database::Transaction inner(*db);
+      jobs.create("st1", "{}", "kept too");
+      inner.commit();
+    }
+    // A repository that opens its own transaction works inside ours.
+    AuditLog(db).append("t", "nested", "inside an outer transaction");
+    outer.commit();
+  }
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM audit_log"), 1);
+  EXPECT_TRUE(AuditLog(db).verify());
+  const auto all = jobs.list(10);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].created_by, "kept too");
+  EXPECT_EQ(all[1].created_by, "kept");
+}
+
+TEST_F(DatabaseTest, AStatementHeldByThisThreadDoesNotBlockItsOwnRepositoryCalls) {
+  // Guards the recursive lock: holding a Statement and calling a repository
+  // (which prepares statements and a transaction) on the same thread must not deadlock.
+  auto held = db->prepare("SELECT COUNT(*) FROM jobs");
+  ASSERT_TRUE(held.step());
+  JobRepository jobs(db);
+  const auto id = jobs.create("st1", "{}", "a");
+  AuditLog(db).append("a", "job.create", std::to_string(id));
+  EXPECT_TRUE(jobs.get(id).has_value());
+}
+
+}  // namespace
+}  // namespace navcal::db::test
