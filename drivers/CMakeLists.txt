@@ -1,4 +1,4 @@
-add_library(navcal_drivers src/caltt3.cpp)
+add_library(navcal_drivers src/caltt3.cpp src/emulators/virtual_station.cpp)
 add_library(navcal::drivers ALIAS navcal_drivers)
 target_include_directories(navcal_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navcal_drivers

@@ -1,0 +1,66 @@
+#pragma once
+// The virtual station: one physical world (table kinematics, earth rate and
+// gravity at the lab, on a clock at N× real time) exposing its devices on
+// loopback through the same protocols as hardware: a CALTT-3 Modbus TCP server
+// and a terminal streaming $GTIMU over TCP. The virtual fixture re-mounts the
+// terminal on the plate when a procedure asks (a real station prompts instead).
+#include <memory>
+#include <string>
+
+#include "navcal/drivers/emulators/turntable_emulator.hpp"
+#include "navcal/drivers/emulators/virtual_clock.hpp"
+#include "navcal/drivers/emulators/virtual_terminal.hpp"
+#include "navcal/drivers/fixture.hpp"
+
+namespace navcal::drivers::emulators {
+
+struct VirtualStationConfig {
+  std::string id = "virtual-1";
+  double speed = 1.0;                  ///< virtual seconds per real second
+  double latitude_rad = 0.6964;        ///< the lab (39.9° N by default)
+  double height_m = 50.0;
+  TurntableEmulatorConfig turntable;   ///< host/port default to loopback, ephemeral
+  VirtualTerminalConfig terminal;      ///< latitude/height are overwritten with the station's
+};
+
+/// Current GPS time from the system clock (UTC + 18 s leap seconds, as of 2017).
+core::GpsTimeNs gps_now_from_system_clock();
+
+class VirtualFixture final : public Fixture {
+ public:
+  explicit VirtualFixture(VirtualTerminal& t) : terminal_(t) {}
+  void mount(core::AxisUp o) override { terminal_.set_mounting(o); }
+  core::AxisUp mounted() const override { return terminal_.mounting(); }
+
+ private:
+  VirtualTerminal& terminal_;
+};
+
+class VirtualStation {
+ public:
+  explicit VirtualStation(VirtualStationConfig cfg);
+  ~VirtualStation();
+  VirtualStation(const VirtualStation&) = delete;
+  VirtualStation& operator=(const VirtualStation&) = delete;
+
+  void start();           ///< binds every device; throws std::runtime_error
+  void stop() noexcept;
+
+  const VirtualStationConfig& config() const { return cfg_; }
+  const VirtualClock& clock() const { return *clock_; }
+  TurntableEmulator& turntable() { return *turntable_; }
+  VirtualTerminal& terminal() { return *terminal_; }
+  Fixture& fixture() { return *fixture_; }
+  std::string turntable_endpoint() const { return turntable_->endpoint(); }
+  std::string terminal_endpoint() const { return terminal_->endpoint(); }
+
+ private:
+  VirtualStationConfig cfg_;
+  std::shared_ptr<VirtualClock> clock_;
+  std::unique_ptr<VirtualTerminal> terminal_;
+  std::unique_ptr<TurntableEmulator> turntable_;
+  std::unique_ptr<VirtualFixture> fixture_;
+  bool started_ = false;
+};
+
+}  // namespace navcal::drivers::emulators

@@ -1,0 +1,265 @@
+#include "navcal/drivers/formats/nmea.hpp"
+
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <system_error>
+
+#include "navcal/core/time.hpp"
+#include "navcal/core/units.hpp"
+
+namespace navcal::drivers::formats {
+namespace {
+
+constexpr char kHex[] = "0123456789ABCDEF";
+
+bool is_start(char c) { return c == '$' || c == '#'; }
+
+int hex_value(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;  // accepted on input; we emit upper case
+  return -1;
+}
+
+// The highest GPS week accepted: 4-digit weeks reach the year 2171, and keep
+// week·604800·1e9 ns far inside int64.
+constexpr long kMaxGpsWeek = 9999;
+
+// Whole-field numbers only: from_chars must consume every character, so "1.0x",
+// "", " 1" and "+1" are all rejected (the terminal never emits them).
+bool parse_double(std::string_view f, double& out) {
+  if (f.empty()) return false;
+  const auto [p, ec] = std::from_chars(f.data(), f.data() + f.size(), out, std::chars_format::general);
+  return ec == std::errc() && p == f.data() + f.size();
+}
+
+bool parse_long(std::string_view f, long& out) {
+  if (f.empty()) return false;
+  const auto [p, ec] = std::from_chars(f.data(), f.data() + f.size(), out, 10);
+  return ec == std::errc() && p == f.data() + f.size();
+}
+
+// Fixed-point text with `decimals` digits; "-0.0000" is written as "0.0000" so
+// that a value that rounds to zero does not carry a meaningless sign.
+void append_fixed(std::string& out, double v, int decimals) {
+  char buf[64];
+  const auto [p, ec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
+  std::string_view s(buf, ec == std::errc() ? static_cast<std::size_t>(p - buf) : 0);
+  if (!s.empty() && s.front() == '-' && s.find_first_not_of("-0.") == std::string_view::npos) s.remove_prefix(1);
+  out.append(s);
+}
+
+void append_int(std::string& out, long long v) {
+  char buf[24];
+  const auto [p, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, ec == std::errc() ? static_cast<std::size_t>(p - buf) : 0);
+}
+
+}  // namespace
+
+std::uint8_t nmea_checksum(std::string_view body) {
+  std::uint8_t x = 0;
+  for (char c : body) x ^= static_cast<std::uint8_t>(c);
+  return x;
+}
+
+std::string nmea_frame(std::string_view body) {
+  const std::uint8_t cs = nmea_checksum(body);
+  std::string out;
+  out.reserve(body.size() + 6);
+  out.push_back('$');
+  out.append(body);
+  out.push_back('*');
+  out.push_back(kHex[cs >> 4]);
+  out.push_back(kHex[cs & 0x0F]);
+  out.append("\r\n");
+  return out;
+}
+
+// Byte-level semantics (independent of how the stream is split across push()
+// calls):
+//  - outside a line, bytes up to the next '$' or '#' are skipped and counted;
+//  - inside a line, '\n' ends it (one trailing '\r' is removed);
+//  - a start character inside a line begins a new line: the unterminated
+//    fragment before it is skipped and counted (a sentence cut short by a
+//    glitch must not swallow the good sentence that follows it);
+//  - once a line exceeds max_line bytes (terminator excluded) it is counted as
+//    overlong and everything up to the next '\n' is dropped.
+void LineFramer::push(std::string_view bytes, const std::function<void(std::string_view)>& on_line) {
+  const std::size_t n = bytes.size();
+  std::size_t i = 0;
+  while (i < n) {
+    if (discarding_) {
+      const auto nl = bytes.find('\n', i);
+      if (nl == std::string_view::npos) return;
+      discarding_ = false;
+      i = nl + 1;
+      continue;
+    }
+    bool fresh = false;  // the line starts at bytes[i]
+    if (!in_line_) {
+      std::size_t j = i;
+      while (j < n && !is_start(bytes[j])) ++j;
+      skipped_ += j - i;
+      if (j == n) return;
+      i = j;
+      in_line_ = true;
+      fresh = true;
+      buf_.clear();
+    }
+    // The segment [i, k) holds no terminator and no further start character.
+    std::size_t k = fresh ? i + 1 : i;
+    while (k < n && bytes[k] != '\n' && !is_start(bytes[k])) ++k;
+    const std::size_t len = buf_.size() + (k - i);
+    const bool ends_cr = (k > i) ? bytes[k - 1] == '\r' : (!buf_.empty() && buf_.back() == '\r');
+    // A trailing '\r' may still turn out to be the first half of "\r\n".
+    const bool may_end_with_crlf = (k == n || bytes[k] == '\n') && ends_cr;
+    const std::size_t content = len - (may_end_with_crlf ? 1 : 0);
+    if (content > max_line_) {
+      ++overlong_;
+      in_line_ = false;
+      buf_.clear();
+      if (k < n && bytes[k] == '\n') {
+        i = k + 1;
+      } else {
+        discarding_ = true;
+        i = k;
+      }
+      continue;
+    }
+    if (k == n) {
+      buf_.append(bytes.substr(i, k - i));
+      return;
+    }
+    if (bytes[k] == '\n') {
+      std::string_view line;
+      if (buf_.empty()) {
+        line = bytes.substr(i, k - i);  // zero-copy: the whole line is in this chunk
+      } else {
+        buf_.append(bytes.substr(i, k - i));
+        line = buf_;
+      }
+      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+      on_line(line);
+      in_line_ = false;
+      buf_.clear();
+      i = k + 1;
+    } else {
+      // A new start character inside an unterminated line.
+      skipped_ += len;
+      in_line_ = false;
+      buf_.clear();
+      i = k;
+    }
+  }
+}
+
+std::string_view to_string(ParseError e) {
+  switch (e) {
+    case ParseError::None: return "ok";
+    case ParseError::NoStart: return "no '$' at the start of the line";
+    case ParseError::NoChecksum: return "no '*hh' checksum at the end of the line";
+    case ParseError::BadChecksum: return "checksum mismatch";
+    case ParseError::WrongSentence: return "not the expected sentence";
+    case ParseError::FieldCount: return "wrong number of fields";
+    case ParseError::BadNumber: return "field is not a finite number";
+    case ParseError::OutOfRange: return "field value out of range";
+  }
+  return "unknown parse error";
+}
+
+Checked check_nmea(std::string_view line) {
+  while (!line.empty() && (line.back() == '\n' || line.back() == '\r')) line.remove_suffix(1);
+  if (line.empty() || line.front() != '$') return {{}, ParseError::NoStart};
+  const auto star = line.rfind('*');
+  if (star == std::string_view::npos || line.size() - star != 3) return {{}, ParseError::NoChecksum};
+  const int hi = hex_value(line[star + 1]), lo = hex_value(line[star + 2]);
+  if (hi < 0 || lo < 0) return {{}, ParseError::NoChecksum};
+  const std::string_view body = line.substr(1, star - 1);
+  if (nmea_checksum(body) != static_cast<std::uint8_t>(hi << 4 | lo)) return {body, ParseError::BadChecksum};
+  return {body, ParseError::None};
+}
+
+GtimuParse parse_gtimu(std::string_view line) {
+  const Checked c = check_nmea(line);
+  if (c.error != ParseError::None) return {std::nullopt, c.error};
+
+  // Talker + sentence, then exactly nine data fields.
+  constexpr std::size_t kFields = 9;
+  std::array<std::string_view, kFields> f;
+  std::string_view rest = c.body;
+  auto comma = rest.find(',');
+  const std::string_view type = rest.substr(0, comma);
+  if (type != "GTIMU") return {std::nullopt, ParseError::WrongSentence};
+  if (comma == std::string_view::npos) return {std::nullopt, ParseError::FieldCount};
+  rest.remove_prefix(comma + 1);
+  std::size_t count = 0;
+  while (true) {
+    comma = rest.find(',');
+    if (count == kFields) return {std::nullopt, ParseError::FieldCount};
+    f[count++] = rest.substr(0, comma);
+    if (comma == std::string_view::npos) break;
+    rest.remove_prefix(comma + 1);
+  }
+  if (count != kFields) return {std::nullopt, ParseError::FieldCount};
+
+  long week = 0;
+  if (!parse_long(f[0], week)) return {std::nullopt, ParseError::BadNumber};
+  double v[7];  // tow, gx, gy, gz, ax, ay, az
+  for (int k = 0; k < 7; ++k) {
+    if (!parse_double(f[static_cast<std::size_t>(k) + 1], v[k]) || !std::isfinite(v[k]))
+      return {std::nullopt, ParseError::BadNumber};
+  }
+  // Temperature: an empty field means the terminal has no temperature sensor.
+  double temp = std::numeric_limits<double>::quiet_NaN();
+  if (!f[8].empty() && (!parse_double(f[8], temp) || !std::isfinite(temp))) return {std::nullopt, ParseError::BadNumber};
+
+  const double tow = v[0];
+  if (week < 0 || week > kMaxGpsWeek) return {std::nullopt, ParseError::OutOfRange};
+  if (!(tow >= 0.0 && tow < static_cast<double>(core::kSecondsPerWeek))) return {std::nullopt, ParseError::OutOfRange};
+
+  core::ImuSample s;
+  s.device_time_ns = core::gps_time_from_week_tow(static_cast<int>(week), tow);
+  s.gyro_radps = {core::dps_to_radps(v[1]), core::dps_to_radps(v[2]), core::dps_to_radps(v[3])};
+  s.accel_mps2 = {v[4] * core::kStandardGravity_mps2, v[5] * core::kStandardGravity_mps2, v[6] * core::kStandardGravity_mps2};
+  s.temperature_c = temp;
+  return {s, ParseError::None};
+}
+
+std::string format_gtimu(const core::ImuSample& s) {
+  // Round the time tag to whole milliseconds in integers, so that a TOW that
+  // rounds up to 604800.000 carries into the next week instead of being printed.
+  if (s.device_time_ns < 0) throw std::invalid_argument("$GTIMU: time tag before the GPS epoch cannot be formatted");
+  const core::GpsTimeNs t = s.device_time_ns;
+  const std::int64_t ms = (t + 500'000) / 1'000'000;
+  constexpr std::int64_t kMsPerWeek = core::kSecondsPerWeek * 1000;
+  const std::int64_t week = ms / kMsPerWeek, tow_ms = ms % kMsPerWeek;
+
+  std::string body;
+  body.reserve(96);
+  body.append("GTIMU,");
+  append_int(body, week);
+  body.push_back(',');
+  append_int(body, tow_ms / 1000);
+  body.push_back('.');
+  const auto frac = tow_ms % 1000;
+  body.push_back(static_cast<char>('0' + frac / 100));
+  body.push_back(static_cast<char>('0' + frac / 10 % 10));
+  body.push_back(static_cast<char>('0' + frac % 10));
+  for (int i = 0; i < 3; ++i) {
+    body.push_back(',');
+    append_fixed(body, core::radps_to_dps(s.gyro_radps[i]), 4);
+  }
+  for (int i = 0; i < 3; ++i) {
+    body.push_back(',');
+    append_fixed(body, s.accel_mps2[i] / core::kStandardGravity_mps2, 4);
+  }
+  body.push_back(',');
+  if (std::isfinite(s.temperature_c)) append_fixed(body, s.temperature_c, 1);
+  return nmea_frame(body);
+}
+
+}  // namespace navcal::drivers::formats
