@@ -1,0 +1,650 @@
+openapi: 3.1.0
+info:
+  title: navcal
+  version: 0.1.0
+  summary: Calibration-lab service for GNSS/INS integrated navigation terminals.
+  description: |
+    REST API of the navcal server. Every path is under `/api/v1`.
+
+    **Errors** are `application/problem+json` (RFC 9457, schema `Problem`): `status`,
+    `title`, `detail` (what went wrong and what to do next) and, when one request field
+    is at fault, `field` (a JSON pointer into the request body, or the name of the path
+    or query parameter).
+
+    **Authentication.** Every route except `GET /health` and `POST /auth/login` needs
+    credentials, either
+    - a browser session: the `navcal_session` cookie set by `POST /auth/login`
+      (HttpOnly, SameSite=Strict, 12 h). Unsafe methods (POST, PUT, PATCH, DELETE) made
+      with the cookie must also send `X-CSRF-Token` equal to the `csrf_token` returned by
+      login or `GET /auth/me`; or
+    - a bearer token (`Authorization: Bearer nvc_…`) created with `navcal user token`,
+      for a LIMS or a script. Tokens are stored hashed; the plaintext is shown once.
+
+    Without credentials the server answers 401 with `WWW-Authenticate: Bearer`.
+    Roles are `operator` ⊆ `reviewer` ⊆ `admin`; creating and cancelling jobs needs
+    `operator` or above.
+
+    **Limits.** Request bodies under `/api` are capped at 1 MiB (413). Request headers
+    must arrive within 30 s. Connections are kept alive.
+
+    **WebSocket** `GET /api/v1/ws` (see the `/ws` path): server messages are the
+    `ServerMessage` union, client messages the `ClientMessage` union.
+  license:
+    name: Proprietary
+servers:
+  - url: /api/v1
+security:
+  - sessionCookie: []
+  - bearerToken: []
+tags:
+  - name: system
+  - name: auth
+  - name: stations
+  - name: jobs
+  - name: events
+
+paths:
+  /health:
+    get:
+      tags: [system]
+      operationId: getHealth
+      summary: Liveness and version; needs no credentials.
+      security: []
+      responses:
+        '200':
+          description: The server is up.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Health'}
+
+  /openapi.yaml:
+    get:
+      tags: [system]
+      operationId: getOpenApi
+      summary: This document.
+      responses:
+        '200':
+          description: The OpenAPI 3.1 description of this API.
+          content:
+            application/yaml:
+              schema: {type: string}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+
+  /auth/login:
+    post:
+      tags: [auth]
+      operationId: login
+      summary: Start a browser session.
+      description: |
+        On success sets `navcal_session=<random>; HttpOnly; SameSite=Strict; Path=/; Max-Age=43200`.
+        Unknown user and wrong password give the same 401. When an `Origin` header is
+        sent it must match `Host` (else 403).
+      security: []
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Login'}
+      responses:
+        '200':
+          description: Logged in.
+          headers:
+            Set-Cookie:
+              description: The session cookie.
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Session'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+
+  /auth/logout:
+    post:
+      tags: [auth]
+      operationId: logout
+      summary: End the browser session and clear the cookie.
+      parameters:
+        - $ref: '#/components/parameters/CsrfToken'
+      responses:
+        '204':
+          description: Logged out; `Set-Cookie` clears `navcal_session`.
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+
+  /auth/me:
+    get:
+      tags: [auth]
+      operationId: getMe
+      summary: Who the credentials belong to.
+      responses:
+        '200':
+          description: |
+            `Session` for a cookie session (with its CSRF token), `TokenIdentity` for a bearer token.
+          content:
+            application/json:
+              schema:
+                oneOf:
+                  - $ref: '#/components/schemas/Session'
+                  - $ref: '#/components/schemas/TokenIdentity'
+        '401': {$ref: '#/components/responses/Unauthorized'}
+
+  /stations:
+    get:
+      tags: [stations]
+      operationId: listStations
+      summary: Every calibration station and its devices.
+      responses:
+        '200':
+          description: The stations.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [stations]
+                properties:
+                  stations:
+                    type: array
+                    items: {$ref: '#/components/schemas/Station'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+
+  /stations/{id}:
+    get:
+      tags: [stations]
+      operationId: getStation
+      parameters:
+        - name: id
+          in: path
+          required: true
+          schema: {type: string}
+      responses:
+        '200':
+          description: The station.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Station'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+  /jobs:
+    get:
+      tags: [jobs]
+      operationId: listJobs
+      summary: Jobs, newest first, with cursor pagination.
+      parameters:
+        - name: limit
+          in: query
+          schema: {type: integer, minimum: 1, maximum: 500, default: 50}
+        - name: cursor
+          in: query
+          description: The `next_cursor` of the previous page; omit for the first page.
+          schema: {type: string}
+      responses:
+        '200':
+          description: One page of jobs.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/JobPage'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+    post:
+      tags: [jobs]
+      operationId: createJob
+      summary: Queue a calibration job on a station (operator or above).
+      description: |
+        With `Idempotency-Key`, a repeat of the same key with the same body within 24 h
+        replays the first response (same status, body and `Location`); the same key with
+        a different body is refused with 422.
+      parameters:
+        - $ref: '#/components/parameters/CsrfToken'
+        - name: Idempotency-Key
+          in: header
+          required: false
+          schema: {type: string, minLength: 1, maxLength: 200}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/JobCreate'}
+      responses:
+        '201':
+          description: Queued.
+          headers:
+            Location:
+              description: /api/v1/jobs/{id}
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Job'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+
+  /jobs/{id}:
+    get:
+      tags: [jobs]
+      operationId: getJob
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The job.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Job'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+  /jobs/{id}/results:
+    get:
+      tags: [jobs]
+      operationId: getJobResults
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The results recorded so far.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [results]
+                properties:
+                  results:
+                    type: array
+                    items: {$ref: '#/components/schemas/Result'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+  /jobs/{id}/cancel:
+    post:
+      tags: [jobs]
+      operationId: cancelJob
+      summary: Cancel a queued or running job (operator or above).
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+        - $ref: '#/components/parameters/CsrfToken'
+      responses:
+        '200':
+          description: The job after cancelling.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Job'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+
+  /ws:
+    get:
+      tags: [events]
+      operationId: openEvents
+      summary: WebSocket of job, station and sample events.
+      description: |
+        Upgrade with the session cookie or a bearer token; when `Origin` is sent it
+        must match `Host` (else 403 before the upgrade).
+
+        On connect the server sends `HelloMessage`. The default subscription is
+        `jobs` and `stations`; a `SubscribeMessage` replaces it and is answered by a
+        `ResultMessage` with the same `id`. Topics: `jobs` → `job.updated`,
+        `stations` → `station.updated`, `samples` → `sample` (decimated live samples).
+
+        **Slow clients.** Each connection has a write queue of at most 1024 messages.
+        When it is full the oldest queued `sample` messages are dropped first (samples
+        are a live view, the record is in the database); if the queue is still full of
+        other messages the server closes the connection with status 1008 (policy
+        violation); the client should reconnect and re-read state over REST.
+        The server pings idle connections and closes them with a close frame on
+        shutdown (1001 going away).
+      responses:
+        '101':
+          description: Switching to the WebSocket protocol.
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+
+components:
+  securitySchemes:
+    sessionCookie:
+      type: apiKey
+      in: cookie
+      name: navcal_session
+    bearerToken:
+      type: http
+      scheme: bearer
+      bearerFormat: nvc_ followed by 43 base64url characters (32 random bytes)
+
+  parameters:
+    JobId:
+      name: id
+      in: path
+      required: true
+      description: A positive integer.
+      schema: {type: integer, format: int64, minimum: 1}
+    CsrfToken:
+      name: X-CSRF-Token
+      in: header
+      required: false
+      description: Required with cookie sessions for unsafe methods; the session's `csrf_token`.
+      schema: {type: string}
+
+  responses:
+    BadRequest:
+      description: The request is malformed or a field is invalid (`field` names it).
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Unauthorized:
+      description: No valid credentials.
+      headers:
+        WWW-Authenticate:
+          schema: {type: string, const: Bearer}
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Forbidden:
+      description: Role too low, CSRF token missing or wrong, or Origin does not match Host.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    NotFound:
+      description: No such resource (or route).
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Conflict:
+      description: The resource is in a state that does not allow this.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    PayloadTooLarge:
+      description: The body is over 1 MiB.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Unprocessable:
+      description: The Idempotency-Key was used before with a different body.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+
+  schemas:
+    Problem:
+      type: object
+      description: RFC 9457 problem details.
+      required: [type, title, status]
+      properties:
+        type:
+          type: string
+          description: A URI reference identifying the problem type; `about:blank` when the status says it all.
+          default: about:blank
+        title: {type: string, description: Short summary of the problem type.}
+        status: {type: integer, minimum: 400, maximum: 599}
+        detail: {type: string, description: What went wrong in this case and what to do next.}
+        instance: {type: string, description: The request path.}
+        field:
+          type: string
+          description: The request field at fault, as a JSON pointer into the body (`/params/rates_dps/3`) or the name of a path or query parameter.
+
+    Health:
+      type: object
+      required: [status, version]
+      properties:
+        status: {type: string, const: ok}
+        version: {type: string, examples: ['0.1.0']}
+
+    Role:
+      type: string
+      enum: [operator, reviewer, admin]
+
+    Login:
+      type: object
+      required: [username, password]
+      additionalProperties: false
+      properties:
+        username: {type: string, minLength: 1}
+        password: {type: string, minLength: 1, format: password}
+
+    User:
+      type: object
+      required: [username, role]
+      properties:
+        username: {type: string}
+        role: {$ref: '#/components/schemas/Role'}
+
+    Session:
+      type: object
+      required: [user, csrf_token]
+      properties:
+        user: {$ref: '#/components/schemas/User'}
+        csrf_token: {type: string, description: Send as `X-CSRF-Token` on unsafe requests.}
+
+    TokenIdentity:
+      type: object
+      required: [token]
+      properties:
+        token:
+          type: object
+          required: [name, role]
+          properties:
+            name: {type: string}
+            role: {$ref: '#/components/schemas/Role'}
+
+    JobState:
+      type: string
+      description: |
+        queued → running ⇄ awaiting_operator → analysing → in_review → approved → issued;
+        `done` when a job has no review step; failed, cancelled, interrupted (after a crash).
+      enum: [queued, running, awaiting_operator, analysing, in_review, approved, issued, done, failed, cancelled, interrupted]
+
+    CalibrationItem:
+      type: string
+      description: Item identities of SPEC §7.1.
+      enum: [appearance, scale_factor, bias, misalignment, velocity, position, attitude, outage_hold, accel, bias_stability]
+
+    JobCreate:
+      type: object
+      description: |
+        A calibration job request. The server validates it (400 naming the `field`),
+        fills the specification's defaults, and returns the normalised request in
+        `Job.params`. Shortened parameters are allowed and printed as deviations.
+      required: [station]
+      additionalProperties: true
+      properties:
+        station: {type: string, description: Station id (see GET /stations); 404 when unknown.}
+        kind:
+          type: string
+          description: Calibration kind; selects the items per SPEC §7.1.
+          enum: [first, subsequent, in_use]
+        items:
+          type: array
+          description: Items to run; defaults to the kind's items.
+          items: {$ref: '#/components/schemas/CalibrationItem'}
+        terminal:
+          type: object
+          description: The terminal under calibration (name, model, serial, maker, …).
+          additionalProperties: true
+        customer:
+          type: object
+          description: The customer (name, address, …).
+          additionalProperties: true
+        params:
+          type: object
+          description: Per-item parameters (durations, repeats, rate list, outage times).
+          additionalProperties: true
+        priority: {type: integer, description: Higher runs first; FIFO within a priority.}
+
+    Job:
+      type: object
+      required: [id, station, state]
+      additionalProperties: true
+      properties:
+        id: {type: integer, format: int64, minimum: 1}
+        station: {type: string}
+        state: {$ref: '#/components/schemas/JobState'}
+        progress: {type: number, minimum: 0, maximum: 1}
+        message: {type: string, description: What the job is doing now, or why it failed.}
+        items:
+          type: array
+          items: {$ref: '#/components/schemas/CalibrationItem'}
+        params:
+          type: object
+          description: The request as accepted (normalised, defaults filled).
+          additionalProperties: true
+        created_by: {type: string}
+        created_at: {type: string, format: date-time, description: ISO-8601 UTC.}
+        started_at: {type: [string, 'null'], format: date-time}
+        finished_at: {type: [string, 'null'], format: date-time}
+
+    JobPage:
+      type: object
+      required: [jobs, next_cursor]
+      properties:
+        jobs:
+          type: array
+          items: {$ref: '#/components/schemas/Job'}
+        next_cursor:
+          type: [string, 'null']
+          description: Pass as `cursor` for the next page; null on the last page.
+
+    Result:
+      type: object
+      required: [item, quantity, value, unit]
+      properties:
+        item: {$ref: '#/components/schemas/CalibrationItem'}
+        axis: {type: string, description: '"x", "y", "z", or "" when not per axis.'}
+        quantity: {type: string, examples: [K, K_error_ppm, nonlinearity_ppm, asymmetry_ppm]}
+        value: {type: number}
+        unit: {type: string, examples: ['1', ppm, °/h]}
+        U: {type: [number, 'null'], description: Expanded uncertainty; null when not stated.}
+        k: {type: number, description: Coverage factor.}
+
+    Device:
+      type: object
+      required: [kind, state]
+      additionalProperties: true
+      properties:
+        kind: {type: string, enum: [turntable, simulator, terminal]}
+        name: {type: string}
+        state: {type: string, description: 'e.g. "idle", "ready", "moving", "fault", "link_lost".'}
+        detail: {type: string}
+
+    Station:
+      type: object
+      required: [id, name, state]
+      additionalProperties: true
+      properties:
+        id: {type: string}
+        name: {type: string}
+        state: {type: string, description: 'e.g. "idle", "busy", "fault".'}
+        current_job: {type: [integer, 'null'], format: int64}
+        devices:
+          type: array
+          items: {$ref: '#/components/schemas/Device'}
+
+    # ---- WebSocket messages --------------------------------------------------------
+    Topic:
+      type: string
+      enum: [jobs, stations, samples]
+
+    ClientMessage:
+      oneOf:
+        - $ref: '#/components/schemas/SubscribeMessage'
+      discriminator:
+        propertyName: type
+        mapping:
+          subscribe: '#/components/schemas/SubscribeMessage'
+
+    SubscribeMessage:
+      type: object
+      description: Replaces the connection's subscription with `topics`.
+      required: [type, id, topics]
+      properties:
+        type: {type: string, const: subscribe}
+        id: {type: integer, description: Request id echoed in the `ResultMessage`.}
+        topics:
+          type: array
+          items: {$ref: '#/components/schemas/Topic'}
+
+    ServerMessage:
+      oneOf:
+        - $ref: '#/components/schemas/HelloMessage'
+        - $ref: '#/components/schemas/ResultMessage'
+        - $ref: '#/components/schemas/JobUpdatedMessage'
+        - $ref: '#/components/schemas/StationUpdatedMessage'
+        - $ref: '#/components/schemas/SampleMessage'
+      discriminator:
+        propertyName: type
+        mapping:
+          hello: '#/components/schemas/HelloMessage'
+          result: '#/components/schemas/ResultMessage'
+          job.updated: '#/components/schemas/JobUpdatedMessage'
+          station.updated: '#/components/schemas/StationUpdatedMessage'
+          sample: '#/components/schemas/SampleMessage'
+
+    HelloMessage:
+      type: object
+      required: [type, version, user]
+      properties:
+        type: {type: string, const: hello}
+        version: {type: string}
+        user:
+          type: object
+          description: The authenticated principal.
+          required: [name, role, kind]
+          properties:
+            kind: {type: string, enum: [user, token]}
+            name: {type: string}
+            role: {$ref: '#/components/schemas/Role'}
+
+    ResultMessage:
+      type: object
+      required: [type, id, ok]
+      properties:
+        type: {type: string, const: result}
+        id: {type: [integer, 'null'], description: The request's id; null when the request had none.}
+        ok: {type: boolean}
+        error: {type: string, description: Present when ok is false.}
+
+    JobUpdatedMessage:
+      type: object
+      required: [type, job]
+      additionalProperties: true
+      properties:
+        type: {type: string, const: job.updated}
+        job: {$ref: '#/components/schemas/Job'}
+
+    StationUpdatedMessage:
+      type: object
+      required: [type, station]
+      additionalProperties: true
+      properties:
+        type: {type: string, const: station.updated}
+        station: {$ref: '#/components/schemas/Station'}
+
+    SampleMessage:
+      type: object
+      description: A decimated live sample of a running job (device time in ns since the GPS epoch).
+      required: [type, job, stream]
+      additionalProperties: true
+      properties:
+        type: {type: string, const: sample}
+        job: {type: integer, format: int64}
+        stream: {type: string}
+        t_ns: {type: integer, format: int64}
+        gyro_dps:
+          type: array
+          items: {type: number}
+          minItems: 3
+          maxItems: 3
+        accel_mps2:
+          type: array
+          items: {type: number}
+          minItems: 3
+          maxItems: 3

@@ -1,0 +1,8 @@
+# The HTTP/WebSocket side of navcal::server: routes, auth, the WebSocket protocol and
+# the Beast sessions (the only translation unit that includes Beast).
+target_sources(navcal_server PRIVATE
+  ${CMAKE_CURRENT_LIST_DIR}/src/http/auth.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/src/http/routes.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/src/http/ws_protocol.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/src/http/server.cpp
+)

@@ -1,0 +1,46 @@
+#pragma once
+// A station: the devices of one calibration bench, as the runner sees them.
+// Procedures receive drivers through their interfaces; the station's factories
+// construct them (real hardware links, or links to the virtual station's
+// loopback devices — the procedures cannot tell the difference).
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "navcal/core/scale_factor.hpp"
+#include "navcal/drivers/fixture.hpp"
+#include "navcal/drivers/terminal_link.hpp"
+#include "navcal/drivers/turntable.hpp"
+
+namespace navcal::server::jobs {
+
+struct DeviceInfo {
+  std::string kind;      ///< "turntable", "terminal", "simulator"
+  std::string protocol;  ///< "caltt-3", "gtimu-tcp", "gsim-1"
+  std::string endpoint;  ///< "127.0.0.1:40123"
+};
+
+struct Station {
+  std::string id;        ///< "virtual-1"
+  std::string name;      ///< "Virtual station 1"
+  std::string kind;      ///< "virtual" or "hardware"
+  std::vector<DeviceInfo> devices;
+
+  double latitude_rad = 0;   ///< the lab's latitude (earth rate on the vertical axis)
+  double height_m = 0;
+  /// The turntable standard's rate accuracy (its certificate), for Type B terms.
+  core::TurntableRateAccuracy rate_accuracy = core::TurntableRateAccuracy::specification_default();
+  /// Inner-axis rate limit [rad/s], checked at job creation (§6.3.1: 400 °/s).
+  double inner_rate_limit_radps = 0;
+
+  std::function<std::unique_ptr<drivers::Turntable>()> make_turntable;
+  std::function<std::unique_ptr<drivers::TerminalLink>()> make_terminal;
+  std::shared_ptr<drivers::Fixture> fixture;
+
+  /// Published validation truth of a virtual station (its configured error
+  /// model, as JSON text), empty for hardware.
+  std::string validation_truth_json;
+};
+
+}  // namespace navcal::server::jobs

@@ -1,0 +1,664 @@
+#include "navcal/server/routes.hpp"
+
+#include <sodium.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "navcal/api/json_mapping.hpp"
+#include "navcal/api/openapi.hpp"
+#include "navcal/api/problem.hpp"
+#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/job_service.hpp"
+#include "navcal/server/version.hpp"
+
+namespace navcal::server {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr std::string_view kApiPrefix = "/api/v1";
+constexpr std::string_view kSessionCookie = "navcal_session";
+constexpr int kDefaultJobPage = 50;
+constexpr int kMaxJobPage = 500;
+
+char lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
+
+bool iequals(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return lower(x) == lower(y);
+         });
+}
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+std::vector<std::string_view> split(std::string_view s, char sep) {
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t pos = s.find(sep, start);
+    out.push_back(s.substr(start, pos == std::string_view::npos ? std::string_view::npos : pos - start));
+    if (pos == std::string_view::npos) break;
+    start = pos + 1;
+  }
+  return out;
+}
+
+bool constant_time_equal(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && !a.empty() && sodium_memcmp(a.data(), b.data(), a.size()) == 0;
+}
+
+std::optional<std::string> query_param(std::string_view query, std::string_view name) {
+  if (query.empty()) return std::nullopt;
+  for (auto pair : split(query, '&')) {
+    const auto eq = pair.find('=');
+    if (pair.substr(0, eq) != name) continue;
+    std::string value(eq == std::string_view::npos ? std::string_view{} : pair.substr(eq + 1));
+    std::replace(value.begin(), value.end(), '+', ' ');
+    return percent_decode(value).value_or(value);
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> cookie(const HttpRequest& req, std::string_view name) {
+  for (const auto& [k, v] : req.headers) {
+    if (!iequals(k, "cookie")) continue;
+    for (auto part : split(v, ';')) {
+      part = trim(part);
+      const auto eq = part.find('=');
+      if (eq != std::string_view::npos && part.substr(0, eq) == name) return std::string(part.substr(eq + 1));
+    }
+  }
+  return std::nullopt;
+}
+
+bool is_unsafe(std::string_view method) {
+  return method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
+}
+
+HttpResponse json_response(int status, const json& body) {
+  HttpResponse r;
+  r.status = status;
+  r.set_header("Content-Type", "application/json");
+  r.body = api::to_text(body);
+  return r;
+}
+
+std::string session_cookie_header(const HttpRequest& req, const std::string& value, std::int64_t max_age_s) {
+  std::string c = std::string(kSessionCookie) + "=" + value + "; HttpOnly; SameSite=Strict; Path=/; Max-Age=" +
+                  std::to_string(max_age_s);
+  // Behind the TLS reverse proxy (deploy/) the cookie must not travel over plain HTTP.
+  if (auto proto = req.header("X-Forwarded-Proto"); proto && iequals(trim(*proto), "https")) c += "; Secure";
+  return c;
+}
+
+json user_json(const Principal& p) { return {{"username", p.name}, {"role", p.role}}; }
+
+/// Parses a JSON object body; the problem says where parsing stopped.
+std::variant<json, HttpResponse> parse_object_body(const HttpRequest& req) {
+  if (req.body.empty())
+    return Router::problem(400, "Bad Request", "the request body is empty; send a JSON object");
+  try {
+    json j = json::parse(req.body);
+    if (!j.is_object())
+      return Router::problem(400, "Bad Request",
+                             std::string("the request body must be a JSON object, got ") + j.type_name());
+    return j;
+  } catch (const json::parse_error& e) {
+    // what(): "[json.exception.parse_error.101] parse error at line 1, column 18: syntax error …"
+    std::string_view msg = e.what();
+    if (const auto colon = msg.find(": "); colon != std::string_view::npos) msg.remove_prefix(colon + 2);
+    return Router::problem(400, "Bad Request",
+                           "malformed JSON at byte " + std::to_string(e.byte) + ": " + std::string(msg));
+  }
+}
+
+/// A path id: a positive integer in int64.
+std::variant<std::int64_t, HttpResponse> parse_id(std::string_view s, std::string_view param) {
+  std::int64_t v = 0;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (s.empty() || ec != std::errc{} || end != s.data() + s.size() || v <= 0 || s.front() == '0')
+    return Router::problem(400, "Bad Request",
+                           "path parameter '" + std::string(param) + "' must be a positive integer, got '" +
+                               std::string(s) + "'",
+                           param);
+  return v;
+}
+
+std::string mime_type(const fs::path& p) {
+  static const std::map<std::string, std::string> types = {
+      {".html", "text/html; charset=utf-8"},  {".htm", "text/html; charset=utf-8"},
+      {".js", "text/javascript; charset=utf-8"}, {".mjs", "text/javascript; charset=utf-8"},
+      {".css", "text/css; charset=utf-8"},    {".json", "application/json"},
+      {".map", "application/json"},           {".webmanifest", "application/manifest+json"},
+      {".svg", "image/svg+xml"},              {".png", "image/png"},
+      {".jpg", "image/jpeg"},                 {".jpeg", "image/jpeg"},
+      {".gif", "image/gif"},                  {".webp", "image/webp"},
+      {".ico", "image/vnd.microsoft.icon"},   {".woff", "font/woff"},
+      {".woff2", "font/woff2"},               {".ttf", "font/ttf"},
+      {".otf", "font/otf"},                   {".txt", "text/plain; charset=utf-8"},
+      {".wasm", "application/wasm"},          {".pdf", "application/pdf"},
+      {".xml", "application/xml"},            {".yaml", "application/yaml"},
+      {".yml", "application/yaml"},           {".csv", "text/csv; charset=utf-8"},
+  };
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), lower);
+  const auto it = types.find(ext);
+  return it == types.end() ? "application/octet-stream" : it->second;
+}
+
+std::string html_escape(std::string_view s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+HttpResponse web_ui_not_built(const std::string& web_root) {
+  HttpResponse r;
+  r.status = 200;
+  r.set_header("Content-Type", "text/html; charset=utf-8");
+  r.set_header("Cache-Control", "no-cache");
+  r.body = "<!doctype html>\n<html lang=\"en\">\n<head><meta charset=\"utf-8\"><title>navcal: web UI not built</title>"
+           "</head>\n<body style=\"font-family: sans-serif; max-width: 42em; margin: 3em auto\">\n"
+           "<h1>navcal " + std::string(version()) + "</h1>\n"
+           "<p>The server is running, but the web UI has not been built: there is no directory <code>" +
+           html_escape(web_root.empty() ? std::string("(no web root configured)") : web_root) +
+           "</code>.</p>\n<p>Build it from the source tree with</p>\n"
+           "<pre>npm --prefix web ci &amp;&amp; npm --prefix web run build</pre>\n"
+           "<p>which writes <code>web/dist</code>; point the server's web root at it if it runs from elsewhere, "
+           "then reload this page.</p>\n"
+           "<p>The REST API is available meanwhile under <code>/api/v1</code>; its description is at "
+           "<a href=\"/api/v1/openapi.yaml\">/api/v1/openapi.yaml</a>.</p>\n</body>\n</html>\n";
+  return r;
+}
+
+HttpResponse unauthorized(std::string_view detail, bool invalid_token = false) {
+  auto r = Router::problem(401, "Unauthorized", detail);
+  r.set_header("WWW-Authenticate", invalid_token ? "Bearer error=\"invalid_token\"" : "Bearer");
+  return r;
+}
+
+}  // namespace
+
+// ---- request/response helpers -------------------------------------------------------
+
+std::optional<std::string_view> HttpRequest::header(std::string_view name) const {
+  for (const auto& [k, v] : headers)
+    if (iequals(k, name)) return std::string_view(v);
+  return std::nullopt;
+}
+
+std::optional<std::string_view> HttpResponse::header(std::string_view name) const {
+  for (const auto& [k, v] : headers)
+    if (iequals(k, name)) return std::string_view(v);
+  return std::nullopt;
+}
+
+void HttpResponse::set_header(std::string name, std::string value) {
+  for (auto& [k, v] : headers)
+    if (iequals(k, name)) {
+      v = std::move(value);
+      return;
+    }
+  headers.emplace_back(std::move(name), std::move(value));
+}
+
+std::optional<std::string> percent_decode(std::string_view s) {
+  std::string out;
+  out.reserve(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] != '%') {
+      out += s[i];
+      continue;
+    }
+    if (i + 2 >= s.size()) return std::nullopt;
+    auto hex = [](char c) -> int {
+      if (c >= '0' && c <= '9') return c - '0';
+      if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+      if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+      return -1;
+    };
+    const int hi = hex(s[i + 1]), lo = hex(s[i + 2]);
+    if (hi < 0 || lo < 0) return std::nullopt;
+    const char c = static_cast<char>(hi * 16 + lo);
+    if (c == '\0') return std::nullopt;
+    out += c;
+    i += 2;
+  }
+  return out;
+}
+
+bool origin_matches_host(const HttpRequest& req) {
+  const auto origin = req.header("Origin");
+  if (!origin) return true;
+  const auto host = req.header("Host");
+  if (!host) return false;
+  std::string_view o = trim(*origin);
+  const auto scheme = o.find("://");
+  if (scheme == std::string_view::npos) return false;  // includes "null"
+  o.remove_prefix(scheme + 3);
+  if (const auto slash = o.find('/'); slash != std::string_view::npos) o = o.substr(0, slash);
+  return !o.empty() && iequals(o, trim(*host));
+}
+
+// ---- Router -------------------------------------------------------------------------------
+
+Router::Router(RouterConfig config, jobs::JobService& jobs, Auth& auth)
+    : config_(std::move(config)), jobs_(jobs), auth_(auth) {}
+
+Router::~Router() = default;
+
+void Router::audit(const std::string& actor, const std::string& action, const std::string& detail) {
+  // The job exists by now: a failed audit write must not make the client retry (and
+  // create it twice). It is logged loudly instead.
+  try {
+    auth_.audit(actor, action, detail);
+  } catch (const std::exception& e) {
+    spdlog::error("audit log: could not record {} by {} ({}): {}", action, actor, detail, e.what());
+  }
+}
+
+HttpResponse Router::problem(int status, std::string_view title, std::string_view detail, std::string_view field,
+                             std::string_view instance) {
+  if (status < 400 || status > 599) status = 500;
+  api::Problem p;
+  p.status = status;
+  p.title = std::string(title);
+  p.detail = std::string(detail);
+  p.field = std::string(field);
+  p.instance = std::string(instance);
+  HttpResponse r;
+  r.status = status;
+  r.set_header("Content-Type", std::string(api::kProblemContentType));
+  r.body = api::to_text(api::problem_json(p));
+  return r;
+}
+
+HttpResponse Router::payload_too_large(const HttpRequest& req) const {
+  auto r = problem(413, "Content Too Large",
+                   "the request body is over the limit of " + std::to_string(config_.max_body_bytes) + " bytes (" +
+                       std::to_string(config_.max_body_bytes / 1024) + " KiB); send a smaller body",
+                   "", req.target.substr(0, req.target.find('?')));
+  r.close_connection = true;
+  return r;
+}
+
+HttpResponse Router::handle(const HttpRequest& req) {
+  const std::string_view target = req.target;
+  const auto qpos = target.find('?');
+  const std::string_view path = target.substr(0, qpos);
+  const std::string_view query = qpos == std::string_view::npos ? std::string_view{} : target.substr(qpos + 1);
+  const bool api = path == "/api" || path.starts_with("/api/");
+  HttpResponse r;
+  try {
+    // The sessions refuse an oversized body while reading it; this holds the cap for
+    // every other caller of handle() too.
+    if (req.body.size() > config_.max_body_bytes) r = payload_too_large(req);
+    else r = api ? dispatch(req, path, query) : serve_static(req, path);
+  } catch (const ApiError& e) {
+    r = problem(e.status(), e.title(), e.what(), e.field(), path);
+  } catch (const std::exception& e) {
+    std::array<unsigned char, 6> ref_bytes{};
+    randombytes_buf(ref_bytes.data(), ref_bytes.size());
+    std::string ref(ref_bytes.size() * 2 + 1, '\0');
+    sodium_bin2hex(ref.data(), ref.size(), ref_bytes.data(), ref_bytes.size());
+    ref.pop_back();
+    spdlog::error("{} {} failed (reference {}): {}", req.method, path, ref, e.what());
+    r = problem(500, "Internal Server Error",
+                "the server failed to handle this request (reference " + ref +
+                    "); retry later, and if it persists give the reference to the administrator, "
+                    "whose server log has the details");
+  }
+  if (api && !r.header("Cache-Control")) r.set_header("Cache-Control", "no-store");
+  r.set_header("X-Content-Type-Options", "nosniff");
+  return r;
+}
+
+std::variant<Principal, HttpResponse> Router::authenticate(const HttpRequest& req, std::string_view path) {
+  if (const auto authz = req.header("Authorization")) {
+    const std::string_view v = trim(*authz);
+    if (v.size() < 7 || !iequals(v.substr(0, 7), "bearer "))
+      return unauthorized("the Authorization header must be 'Bearer <token>'");
+    if (auto p = auth_.authenticate_bearer(std::string(trim(v.substr(7))))) return *p;
+    return unauthorized("the bearer token is unknown or revoked; ask an administrator for a new one "
+                        "(navcal user token …)",
+                        true);
+  }
+  if (const auto c = cookie(req, kSessionCookie)) {
+    auto p = auth_.authenticate_session(*c);
+    if (!p) {
+      auto r = unauthorized("the session has expired or was closed; log in again (POST /api/v1/auth/login)");
+      r.set_header("Set-Cookie", session_cookie_header(req, "", 0));
+      return r;
+    }
+    if (is_unsafe(req.method)) {
+      const auto token = req.header("X-CSRF-Token");
+      if (!token || !constant_time_equal(trim(*token), p->csrf_token))
+        return problem(403, "Forbidden",
+                       "a cookie-authenticated " + req.method +
+                           " needs the header X-CSRF-Token with the session's csrf_token "
+                           "(from the login response or GET /api/v1/auth/me)",
+                       "X-CSRF-Token", path);
+      if (!origin_matches_host(req))
+        return problem(403, "Forbidden", "the Origin header does not match the Host; cross-site requests are refused",
+                       "Origin", path);
+    }
+    return *p;
+  }
+  return unauthorized("credentials required: log in (POST /api/v1/auth/login) or send "
+                      "'Authorization: Bearer <token>'");
+}
+
+std::variant<Principal, HttpResponse> Router::authorize_websocket(const HttpRequest& req) {
+  if (!origin_matches_host(req))
+    return problem(403, "Forbidden",
+                   "the Origin header does not match the Host; the WebSocket is only open to this server's own "
+                   "pages and to clients that send no Origin",
+                   "Origin", "/api/v1/ws");
+  auto a = authenticate(req, "/api/v1/ws");
+  if (auto* r = std::get_if<HttpResponse>(&a)) {
+    r->set_header("Cache-Control", "no-store");
+    r->set_header("X-Content-Type-Options", "nosniff");
+  }
+  return a;
+}
+
+struct Router::Route {
+  enum Id {
+    none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_cancel, ws
+  } id = none;
+  std::string allow;  ///< the Allow header: methods this path accepts
+  std::string param;  ///< the path parameter (raw)
+};
+
+HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std::string_view query) {
+  if (!path.starts_with(kApiPrefix) || (path.size() > kApiPrefix.size() && path[kApiPrefix.size()] != '/'))
+    return problem(404, "Not Found",
+                   "no such API: '" + std::string(path) + "'; the API is under /api/v1 (see /api/v1/openapi.yaml)",
+                   "", path);
+  const auto seg = split(path.substr(std::min(path.size(), kApiPrefix.size() + 1)), '/');
+  Route rt;
+  const auto n = seg.size();
+  auto is = [&](std::size_t i, std::string_view s) { return i < n && seg[i] == s; };
+  const bool param_ok = n >= 2 && !seg[1].empty();
+  if (n == 1 && is(0, "health")) rt = {Route::health, "GET, HEAD", ""};
+  else if (n == 1 && is(0, "openapi.yaml")) rt = {Route::openapi, "GET, HEAD", ""};
+  else if (n == 2 && is(0, "auth") && is(1, "login")) rt = {Route::login, "POST", ""};
+  else if (n == 2 && is(0, "auth") && is(1, "logout")) rt = {Route::logout, "POST", ""};
+  else if (n == 2 && is(0, "auth") && is(1, "me")) rt = {Route::me, "GET, HEAD", ""};
+  else if (n == 1 && is(0, "stations")) rt = {Route::stations, "GET, HEAD", ""};
+  else if (n == 2 && is(0, "stations") && param_ok) rt = {Route::station, "GET, HEAD", std::string(seg[1])};
+  else if (n == 1 && is(0, "jobs")) rt = {Route::jobs, "GET, HEAD, POST", ""};
+  else if (n == 2 && is(0, "jobs") && param_ok) rt = {Route::job, "GET, HEAD", std::string(seg[1])};
+  else if (n == 3 && is(0, "jobs") && param_ok && is(2, "results"))
+    rt = {Route::job_results, "GET, HEAD", std::string(seg[1])};
+  else if (n == 3 && is(0, "jobs") && param_ok && is(2, "cancel"))
+    rt = {Route::job_cancel, "POST", std::string(seg[1])};
+  else if (n == 1 && is(0, "ws")) rt = {Route::ws, "GET", ""};
+
+  if (rt.id == Route::none)
+    return problem(404, "Not Found",
+                   "no such API route: '" + std::string(path) + "'; the routes are listed in /api/v1/openapi.yaml",
+                   "", path);
+  const std::string method = req.method == "HEAD" ? std::string("GET") : req.method;
+  bool allowed = false;
+  for (auto m : split(rt.allow, ','))
+    if (trim(m) == method) allowed = true;
+  if (!allowed) {
+    auto r = problem(405, "Method Not Allowed",
+                     req.method + " is not allowed on " + std::string(path) + "; allowed: " + rt.allow, "", path);
+    r.set_header("Allow", rt.allow);
+    return r;
+  }
+
+  // Routes without credentials.
+  if (rt.id == Route::health) return json_response(200, {{"status", "ok"}, {"version", std::string(version())}});
+  if (rt.id == Route::login) {
+    if (!origin_matches_host(req))
+      return problem(403, "Forbidden", "the Origin header does not match the Host; log in from this server's own page",
+                     "Origin", path);
+    auto body = parse_object_body(req);
+    if (auto* r = std::get_if<HttpResponse>(&body)) return std::move(*r);
+    const json& j = std::get<json>(body);
+    for (const char* f : {"username", "password"}) {
+      const auto it = j.find(f);
+      if (it == j.end() || !it->is_string() || it->get_ref<const std::string&>().empty())
+        return problem(400, "Bad Request", std::string("'") + f + "' is required and must be a non-empty string",
+                       std::string("/") + f, path);
+    }
+    auto result = auth_.login(j["username"].get<std::string>(), j["password"].get<std::string>());
+    if (!result) return unauthorized("wrong username or password");
+    auto r = json_response(200, {{"user", user_json(result->principal)}, {"csrf_token", result->principal.csrf_token}});
+    r.set_header("Set-Cookie", session_cookie_header(req, result->session_cookie, Auth::kSessionLifetimeS));
+    return r;
+  }
+
+  auto who_or = authenticate(req, path);
+  if (auto* r = std::get_if<HttpResponse>(&who_or)) return std::move(*r);
+  const Principal& who = std::get<Principal>(who_or);
+  auto need_operator = [&]() -> std::optional<HttpResponse> {
+    if (Auth::role_at_least(who.role, "operator")) return std::nullopt;
+    return problem(403, "Forbidden", "this needs the role operator or above; '" + who.name + "' is " + who.role, "",
+                   path);
+  };
+  auto id_of = [&](std::string_view param) { return parse_id(param, "id"); };
+
+  switch (rt.id) {
+    case Route::openapi: {
+      HttpResponse r;
+      r.set_header("Content-Type", "application/yaml; charset=utf-8");
+      r.set_header("Cache-Control", "no-cache");
+      r.body = std::string(api::openapi_yaml());
+      return r;
+    }
+    case Route::logout: {
+      if (const auto c = cookie(req, kSessionCookie)) auth_.logout(*c);
+      HttpResponse r;
+      r.status = 204;
+      r.set_header("Set-Cookie", session_cookie_header(req, "", 0));
+      return r;
+    }
+    case Route::me:
+      if (who.kind == Principal::Kind::token)
+        return json_response(200, {{"token", {{"name", who.name}, {"role", who.role}}}});
+      return json_response(200, {{"user", user_json(who)}, {"csrf_token", who.csrf_token}});
+    case Route::stations: return json_response(200, jobs_.stations());
+    case Route::station: {
+      const auto decoded = percent_decode(rt.param);
+      if (!decoded)
+        return problem(400, "Bad Request", "path parameter 'id' has a malformed percent-escape", "id", path);
+      return json_response(200, jobs_.station(*decoded));
+    }
+    case Route::jobs: {
+      if (method == "POST") {
+        if (auto denied = need_operator()) return std::move(*denied);
+        return create_job(req, who, path);
+      }
+      int limit = kDefaultJobPage;
+      if (const auto l = query_param(query, "limit")) {
+        const auto [end, ec] = std::from_chars(l->data(), l->data() + l->size(), limit);
+        if (l->empty() || ec != std::errc{} || end != l->data() + l->size() || limit < 1 || limit > kMaxJobPage)
+          return problem(400, "Bad Request",
+                         "query parameter 'limit' must be an integer 1…" + std::to_string(kMaxJobPage) + ", got '" +
+                             *l + "'",
+                         "limit", path);
+      }
+      return json_response(200, jobs_.list(limit, query_param(query, "cursor").value_or("")));
+    }
+    case Route::job:
+    case Route::job_results:
+    case Route::job_cancel: {
+      auto id = id_of(rt.param);
+      if (auto* r = std::get_if<HttpResponse>(&id)) {
+        r->set_header("Cache-Control", "no-store");
+        return std::move(*r);
+      }
+      const std::int64_t job_id = std::get<std::int64_t>(id);
+      if (rt.id == Route::job) return json_response(200, jobs_.get(job_id));
+      if (rt.id == Route::job_results) return json_response(200, jobs_.results(job_id));
+      if (auto denied = need_operator()) return std::move(*denied);
+      auto j = jobs_.cancel(job_id, who.name);
+      audit(who.name, "job.cancel", "job " + std::to_string(job_id));
+      return json_response(200, j);
+    }
+    case Route::ws: {
+      auto r = problem(426, "Upgrade Required",
+                       "/api/v1/ws is the WebSocket endpoint; connect with a WebSocket client (Upgrade: websocket)",
+                       "", path);
+      r.set_header("Upgrade", "websocket");
+      return r;
+    }
+    default: break;
+  }
+  return problem(404, "Not Found", "no such API route: '" + std::string(path) + "'", "", path);
+}
+
+HttpResponse Router::create_job(const HttpRequest& req, const Principal& who, std::string_view path) {
+  auto body = parse_object_body(req);
+  if (auto* r = std::get_if<HttpResponse>(&body)) return std::move(*r);
+  const json& j = std::get<json>(body);
+
+  auto run = [&] {
+    auto created = jobs_.create(j, who.name);
+    auto r = json_response(201, created);
+    if (const auto id = created.find("id"); id != created.end() && id->is_number_integer())
+      r.set_header("Location", std::string(kApiPrefix) + "/jobs/" + std::to_string(id->get<std::int64_t>()));
+    audit(who.name, "job.create",
+          "job " + (created.contains("id") ? api::to_text(created["id"]) : std::string("?")) + " " + api::to_text(j));
+    return r;
+  };
+
+  const auto key_header = req.header("Idempotency-Key");
+  if (!key_header) return run();
+  const std::string key(trim(*key_header));
+  if (key.empty() || key.size() > 200)
+    return problem(400, "Bad Request", "the Idempotency-Key header must be 1–200 characters", "Idempotency-Key",
+                   path);
+
+  const std::string slot = who.name + '\n' + key;
+  const std::string canonical = api::to_text(j);  // object keys are sorted: same JSON, same text
+  const auto now = std::chrono::steady_clock::now();
+  {
+    std::lock_guard lk(idem_m_);
+    std::erase_if(idem_, [&](const auto& kv) { return now - kv.second.at > config_.idempotency_window; });
+    if (const auto it = idem_.find(slot); it != idem_.end()) {
+      if (it->second.body_canonical != canonical)
+        return problem(422, "Unprocessable Content",
+                       "Idempotency-Key '" + key +
+                           "' was already used with a different body; use a new key for a new request",
+                       "Idempotency-Key", path);
+      if (!it->second.response)
+        return problem(409, "Conflict",
+                       "a request with Idempotency-Key '" + key + "' is still being processed; retry in a moment",
+                       "Idempotency-Key", path);
+      HttpResponse replay = *it->second.response;
+      replay.set_header("Idempotency-Replayed", "true");
+      return replay;
+    }
+    while (idem_.size() >= config_.idempotency_max_entries) {
+      auto oldest = std::min_element(idem_.begin(), idem_.end(),
+                                     [](const auto& a, const auto& b) { return a.second.at < b.second.at; });
+      idem_.erase(oldest);
+    }
+    idem_.emplace(slot, IdempotencyEntry{canonical, std::nullopt, now});
+  }
+  auto forget = [&] {
+    std::lock_guard lk(idem_m_);
+    idem_.erase(slot);
+  };
+  HttpResponse r;
+  try {
+    r = run();
+  } catch (const ApiError& e) {
+    r = problem(e.status(), e.title(), e.what(), e.field(), path);
+  } catch (...) {
+    forget();
+    throw;
+  }
+  if (r.status >= 500) {
+    forget();
+    return r;
+  }
+  r.set_header("Cache-Control", "no-store");
+  r.set_header("X-Content-Type-Options", "nosniff");
+  std::lock_guard lk(idem_m_);
+  if (auto it = idem_.find(slot); it != idem_.end()) it->second.response = r;
+  return r;
+}
+
+HttpResponse Router::serve_static(const HttpRequest& req, std::string_view raw_path) {
+  if (req.method != "GET" && req.method != "HEAD") {
+    auto r = problem(405, "Method Not Allowed", req.method + " is not allowed on static files; allowed: GET, HEAD");
+    r.set_header("Allow", "GET, HEAD");
+    return r;
+  }
+  const auto decoded = percent_decode(raw_path);
+  if (!decoded || decoded->empty() || decoded->front() != '/')
+    return problem(400, "Bad Request", "the path has a malformed percent-escape or does not start with '/'");
+  const auto segments = split(std::string_view(*decoded).substr(1), '/');
+  for (auto s : segments)
+    if (s == ".." || s.find('\\') != std::string_view::npos)
+      return problem(400, "Bad Request", "the path must not contain '..' or '\\' segments");
+  const std::string_view last = segments.back();
+  const bool looks_like_file = last.find('.') != std::string_view::npos;
+
+  std::error_code ec;
+  if (config_.web_root.empty() || !fs::is_directory(config_.web_root, ec)) {
+    if (!looks_like_file) return web_ui_not_built(config_.web_root);
+    return problem(404, "Not Found", "the web UI is not built, so there is no '" + *decoded + "'");
+  }
+
+  const fs::path root = fs::weakly_canonical(config_.web_root, ec);
+  fs::path file = root / fs::path(decoded->substr(1));
+  if (fs::is_directory(file, ec)) file /= "index.html";
+  if (!fs::is_regular_file(file, ec)) {
+    if (looks_like_file) return problem(404, "Not Found", "no file '" + *decoded + "' in the web UI");
+    file = root / "index.html";  // SPA fallback: the client-side router owns the path
+  }
+  // Symlinks inside the web root must not lead out of it.
+  const fs::path real = fs::weakly_canonical(file, ec);
+  const auto rel = real.lexically_relative(root);
+  if (ec || rel.empty() || *rel.begin() == "..")
+    return problem(404, "Not Found", "no file '" + *decoded + "' in the web UI");
+
+  std::ifstream in(real, std::ios::binary);
+  if (!in) {
+    if (real.filename() == "index.html") return web_ui_not_built(config_.web_root);
+    return problem(404, "Not Found", "no file '" + *decoded + "' in the web UI");
+  }
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  HttpResponse r;
+  r.body = std::move(ss).str();
+  r.set_header("Content-Type", mime_type(real));
+  if (real.filename() == "index.html")
+    r.set_header("Cache-Control", "no-cache");
+  else if (decoded->starts_with("/assets/"))
+    r.set_header("Cache-Control", "public, max-age=31536000, immutable");  // Vite's content-hashed names
+  else
+    r.set_header("Cache-Control", "no-cache");
+  if (r.header("Content-Type")->starts_with("text/html")) r.set_header("X-Frame-Options", "DENY");
+  return r;
+}
+
+}  // namespace navcal::server
