@@ -1,0 +1,85 @@
+#include <gtest/gtest.h>
+
+#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/job_request.hpp"
+
+using navcal::server::ApiError;
+using namespace navcal::server::jobs;
+using nlohmann::json;
+
+namespace {
+// The field a refusal names, so each test checks that the right field is blamed.
+std::string refused_field(const json& body) {
+  try {
+    parse_job_request(body, {});
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.status(), 400);
+    return e.field();
+  }
+  ADD_FAILURE() << "accepted: " << body.dump();
+  return "<accepted>";
+}
+}  // namespace
+
+// Guards the defaults a bare request gets: they are what the record says was run.
+TEST(JobRequest, DefaultsFilledIn) {
+  auto r = parse_job_request(json{{"station", "virtual-1"}, {"items", {"scale_factor"}}}, {});
+  EXPECT_EQ(r.station, "virtual-1");
+  EXPECT_EQ(r.scale_factor.rates_dps, (std::vector<double>{5, 10, 20, 50, 100, 200}));
+  EXPECT_EQ(r.scale_factor.orientations, (std::vector<std::string>{"+x", "+y", "+z"}));
+  const json n = r.to_json();
+  EXPECT_EQ(n["params"]["scale_factor"]["rates_dps"].size(), 6u);
+  EXPECT_EQ(n["items"], json({"scale_factor"}));
+}
+
+TEST(JobRequest, IssueExampleAccepted) {
+  auto r = parse_job_request(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
+      "params": {"scale_factor": {"rates_dps": [5, 10, 20, 50, 100, 200]}}})"), {});
+  EXPECT_EQ(r.scale_factor.rates_dps.size(), 6u);
+}
+
+// Guards that every kind of bad input names the offending field as a JSON pointer.
+TEST(JobRequest, RefusalsNameTheField) {
+  EXPECT_EQ(refused_field(json::array()), "");
+  EXPECT_EQ(refused_field(json{{"items", {"scale_factor"}}}), "/station");
+  EXPECT_EQ(refused_field(json{{"station", 3}, {"items", {"scale_factor"}}}), "/station");
+  EXPECT_EQ(refused_field(json{{"station", "s"}}), "/items");
+  EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", json::array()}}), "/items");
+  EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"scale_factor", "warp_drive"}}}), "/items/1");
+  EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"velocity"}}}), "/items/0");  // known, not runnable yet
+  EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"scale_factor", "scale_factor"}}}), "/items/1");
+  EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"scale_factor"}}, {"colour", "red"}}), "/colour");
+  EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"scale_factor"}}, {"params", {{"bias", json::object()}}}}), "/params/bias");
+  auto with_sf = [](json sf) { return json{{"station", "s"}, {"items", {"scale_factor"}}, {"params", {{"scale_factor", sf}}}}; };
+  EXPECT_EQ(refused_field(with_sf({{"rates_dps", "fast"}})), "/params/scale_factor/rates_dps");
+  EXPECT_EQ(refused_field(with_sf({{"rates_dps", {10}}})), "/params/scale_factor/rates_dps");
+  EXPECT_EQ(refused_field(with_sf({{"rates_dps", {5, 10, 20, 500}}})), "/params/scale_factor/rates_dps/3");
+  EXPECT_EQ(refused_field(with_sf({{"rates_dps", {5, -10}}})), "/params/scale_factor/rates_dps/1");
+  EXPECT_EQ(refused_field(with_sf({{"rates_dps", {5, "10"}}})), "/params/scale_factor/rates_dps/1");
+  EXPECT_EQ(refused_field(with_sf({{"rates_dps", {5, 5}}})), "/params/scale_factor/rates_dps/1");
+  EXPECT_EQ(refused_field(with_sf({{"orientations", {"+x", "up"}}})), "/params/scale_factor/orientations/1");
+  EXPECT_EQ(refused_field(with_sf({{"settle_s", -1}})), "/params/scale_factor/settle_s");
+  EXPECT_EQ(refused_field(with_sf({{"rate", 5}})), "/params/scale_factor/rate");
+}
+
+// Guards the rate limit: it comes from the station, not a constant.
+TEST(JobRequest, RateLimitFromStation) {
+  json body = {{"station", "s"}, {"items", {"scale_factor"}}, {"params", {{"scale_factor", {{"rates_dps", {10, 150}}}}}}};
+  EXPECT_NO_THROW(parse_job_request(body, {400}));
+  try {
+    parse_job_request(body, {100});
+    FAIL();
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.field(), "/params/scale_factor/rates_dps/1");
+    EXPECT_NE(std::string(e.what()).find("100"), std::string::npos) << e.what();
+  }
+}
+
+// Guards whole-turn recording: the window is a whole number of turns ≥ the minimum.
+TEST(JobRequest, TurnsForWholeTurns) {
+  EXPECT_EQ(turns_for(5, 10), 1);     // one turn = 72 s
+  EXPECT_EQ(turns_for(36, 10), 1);    // exactly 10 s
+  EXPECT_EQ(turns_for(50, 10), 2);    // 7.2 s per turn
+  EXPECT_EQ(turns_for(200, 10), 6);   // 1.8 s per turn → 10.8 s
+  EXPECT_EQ(turns_for(-200, 10), 6);
+}

@@ -1,0 +1,198 @@
+// The scale-factor job end to end in one process: the virtual station's
+// devices on loopback (real Modbus TCP, real terminal TCP stream), a SQLite
+// file, the job service's runner and the estimators.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "navcal/core/units.hpp"
+#include "navcal/db/database.hpp"
+#include "navcal/db/repositories.hpp"
+#include "navcal/drivers/emulators/virtual_station.hpp"
+#include "navcal/drivers/modbus_turntable.hpp"
+#include "navcal/drivers/tcp_terminal_link.hpp"
+#include "navcal/server/api_error.hpp"
+#include "navcal/server/event_bus.hpp"
+#include "navcal/server/jobs/job_service.hpp"
+#include "navcal/server/jobs/station.hpp"
+
+namespace fs = std::filesystem;
+using namespace navcal;
+using nlohmann::json;
+
+namespace {
+
+struct Bench {
+  explicit Bench(double speed, core::GyroErrorModel gyro) {
+    dir = fs::temp_directory_path() / ("navcal-jobtest-" + std::to_string(::getpid()) + "-" +
+                                       std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+    fs::create_directories(dir);
+    db = db::Database::open((dir / "navcal.db").string());
+    drivers::emulators::VirtualStationConfig vc;
+    vc.speed = speed;
+    vc.latitude_rad = core::deg_to_rad(39.9);
+    vc.terminal.gyro = gyro;
+    vc.terminal.seed = 7;
+    vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
+    vs->start();
+    service = std::make_unique<server::jobs::JobService>(db, events);
+
+    auto st = std::make_shared<server::jobs::Station>();
+    st->id = "virtual-1";
+    st->name = "test bench";
+    st->kind = "virtual";
+    st->latitude_rad = vc.latitude_rad;
+    st->inner_rate_limit_radps = core::dps_to_radps(400);
+    const auto split = [](const std::string& ep) {
+      auto c = ep.rfind(':');
+      return std::pair{ep.substr(0, c), std::stoi(ep.substr(c + 1))};
+    };
+    const auto tt = split(vs->turntable_endpoint());
+    const auto term = split(vs->terminal_endpoint());
+    st->make_turntable = [tt] {
+      drivers::ModbusTurntableConfig c;
+      c.host = tt.first;
+      c.port = tt.second;
+      return std::make_unique<drivers::ModbusTurntable>(c);
+    };
+    st->make_terminal = [term] {
+      drivers::TcpTerminalLinkConfig c;
+      c.host = term.first;
+      c.port = term.second;
+      return std::make_unique<drivers::TcpTerminalLink>(c);
+    };
+    st->fixture = std::shared_ptr<drivers::Fixture>(std::shared_ptr<void>(), &vs->fixture());
+    service->add_station(st);
+  }
+  ~Bench() {
+    service->shutdown();
+    vs->stop();
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+
+  json wait_finished(std::int64_t id, std::chrono::seconds limit) {
+    const auto deadline = std::chrono::steady_clock::now() + limit;
+    for (;;) {
+      json j = service->get(id);
+      const std::string s = j["state"];
+      if (s != "queued" && s != "running") return j;
+      if (std::chrono::steady_clock::now() > deadline) return j;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+
+  fs::path dir;
+  std::shared_ptr<db::Database> db;
+  server::EventBus events;
+  std::unique_ptr<drivers::emulators::VirtualStation> vs;
+  std::unique_ptr<server::jobs::JobService> service;
+};
+
+core::GyroErrorModel truth_model() {
+  core::GyroErrorModel g;
+  g.scale_factor_error = {150e-6, -90e-6, 60e-6};
+  g.bias_radps = {core::dph_to_radps(0.5), core::dph_to_radps(-0.3), core::dph_to_radps(0.8)};
+  g.misalignment_rad(1, 0) = core::arcsec_to_rad(20);
+  g.misalignment_rad(2, 0) = core::arcsec_to_rad(-15);
+  g.misalignment_rad(0, 1) = core::arcsec_to_rad(10);
+  g.misalignment_rad(2, 1) = core::arcsec_to_rad(25);
+  g.misalignment_rad(0, 2) = core::arcsec_to_rad(-30);
+  g.misalignment_rad(1, 2) = core::arcsec_to_rad(12);
+  g.arw_radpsqrts = core::dpsh_to_radpssqrt(0.05);
+  return g;
+}
+
+}  // namespace
+
+// Guards the whole chain: the fitted K error of each axis agrees with the virtual
+// terminal's configured truth within the stated expanded uncertainty, every raw
+// sample is in the record, and each result carries version, params and hash.
+TEST(ScaleFactorJob, AgreesWithVirtualTruthWithinU) {
+  Bench b(200.0, truth_model());
+  json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
+      "params": {"scale_factor": {"rates_dps": [10, 50, 200], "min_record_s": 5, "settle_s": 1}}})"), "tester");
+  const std::int64_t id = job["id"];
+  // The runner may have picked the job up before create() read it back.
+  EXPECT_TRUE(job["state"] == "queued" || job["state"] == "running") << job.dump(2);
+  json done = b.wait_finished(id, std::chrono::seconds(240));
+  ASSERT_EQ(done["state"], "done") << done.dump(2);
+  EXPECT_DOUBLE_EQ(done["progress"].get<double>(), 1.0);
+
+  json res = b.service->results(id)["results"];
+  ASSERT_EQ(res.size(), 12u) << res.dump(2);
+  const double truth_ppm[3] = {150, -90, 60};
+  db::SampleStore store(b.db);
+  const auto hash = store.record_hash(id);
+  for (const auto& r : res) {
+    EXPECT_EQ(r["record_hash"], hash);
+    EXPECT_EQ(r["estimator_version"], "scale_factor/1");
+    if (r["quantity"] != "K_error_ppm") continue;
+    const int axis = r["axis"] == "x" ? 0 : r["axis"] == "y" ? 1 : 2;
+    const double v = r["value"], U = r["U"];
+    EXPECT_GT(U, 0.0);
+    EXPECT_LT(U, 200.0) << "U should be dominated by the table's 5e-5 rate accuracy, not blow up";
+    EXPECT_NEAR(v, truth_ppm[axis], U) << "axis " << r["axis"];
+    EXPECT_EQ(r["unit"], "ppm");
+    EXPECT_EQ(r["k"].get<double>() > 1.9, true);
+  }
+  // 6 rate steps × 3 orientations of recording, plus acceleration and settling: all recorded.
+  EXPECT_GT(store.count_imu(id, "terminal.imu"), 3 * 6 * 500);
+  db::StepRepository steps(b.db);
+  auto rows = steps.for_job(id);
+  ASSERT_EQ(rows.size(), 18u);
+  for (const auto& s : rows) {
+    EXPECT_EQ(s.kind, "rate");
+    // The window is a whole number of turns by device time (to one 10 ms sample).
+    const double turns = std::abs(s.rate_dps) * core::seconds_between(s.t_start_ns, s.t_end_ns) / 360.0;
+    EXPECT_NEAR(turns, std::round(turns), std::abs(s.rate_dps) * 0.011 / 360.0 + 1e-9) << s.rate_dps;
+  }
+}
+
+// Guards the failure path: a dropped turntable link fails the job with a message
+// naming the turntable, the table comes to rest, and recorded samples are kept.
+TEST(ScaleFactorJob, DroppedTurntableLinkFailsSafely) {
+  Bench b(50.0, truth_model());
+  json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
+      "params": {"scale_factor": {"rates_dps": [20, 100], "min_record_s": 30}}})"), "tester");
+  const std::int64_t id = job["id"];
+  // Wait until the table turns, then cut it off: stalled replies and dropped sockets.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::abs(b.vs->turntable().axis_truth(0).rate_radps) < core::dps_to_radps(10) &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_GT(std::abs(b.vs->turntable().axis_truth(0).rate_radps), core::dps_to_radps(10));
+  b.vs->turntable().inject(drivers::emulators::TableFault::StallReplies);
+  b.vs->turntable().inject(drivers::emulators::TableFault::DropConnections);
+
+  json done = b.wait_finished(id, std::chrono::seconds(60));
+  EXPECT_EQ(done["state"], "failed");
+  const std::string msg = done["message"];
+  EXPECT_NE(msg.find("turntable"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("samples kept"), std::string::npos) << msg;
+  // The table's own safety (dropped connection while moving / watchdog) brings it to rest.
+  const auto rest_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::abs(b.vs->turntable().axis_truth(0).rate_radps) > 1e-9 && std::chrono::steady_clock::now() < rest_deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_NEAR(b.vs->turntable().axis_truth(0).rate_radps, 0.0, 1e-9);
+  db::SampleStore store(b.db);
+  EXPECT_GT(store.count_imu(id, "terminal.imu"), 100);
+  EXPECT_TRUE(b.service->results(id)["results"].empty());
+}
+
+// Guards the service's refusals (the routes map them to problem+json).
+TEST(ScaleFactorJob, UnknownStationIs404) {
+  Bench b(10.0, {});
+  try {
+    b.service->create(json{{"station", "bench-9"}, {"items", {"scale_factor"}}}, "tester");
+    FAIL();
+  } catch (const server::ApiError& e) {
+    EXPECT_EQ(e.status(), 404);
+    EXPECT_EQ(e.field(), "/station");
+  }
+  EXPECT_THROW(b.service->get(12345), server::ApiError);
+  json st = b.service->station("virtual-1");
+  EXPECT_EQ(st["state"], "idle");
+}

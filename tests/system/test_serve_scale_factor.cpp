@@ -1,0 +1,206 @@
+// System test: the real `navcal` binary, started as a lab would start it, with the
+// virtual station at high speed; everything goes through HTTP.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <string>
+#include <thread>
+
+namespace fs = std::filesystem;
+namespace http = boost::beast::http;
+using nlohmann::json;
+
+extern char** environ;
+
+namespace {
+
+struct Reply {
+  int status = 0;
+  std::string content_type;
+  std::string body;
+  json j() const { return json::parse(body); }
+};
+
+Reply request(int port, http::verb verb, const std::string& target, const std::string& token, const std::string& body = "") {
+  boost::asio::io_context ioc;
+  boost::asio::ip::tcp::resolver resolver(ioc);
+  boost::beast::tcp_stream stream(ioc);
+  stream.connect(resolver.resolve("127.0.0.1", std::to_string(port)));
+  http::request<http::string_body> req{verb, target, 11};
+  req.set(http::field::host, "127.0.0.1:" + std::to_string(port));
+  if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
+  if (!body.empty()) {
+    req.set(http::field::content_type, "application/json");
+    req.body() = body;
+    req.prepare_payload();
+  }
+  http::write(stream, req);
+  boost::beast::flat_buffer buf;
+  http::response<http::string_body> res;
+  http::read(stream, buf, res);
+  boost::beast::error_code ec;
+  stream.socket().shutdown(boost::asio::ip::tcp::socket::shutdown_both, ec);
+  return {static_cast<int>(res.result_int()), std::string(res[http::field::content_type]), res.body()};
+}
+
+/// Runs a command to completion and returns its stdout.
+std::string run_capture(const std::string& cmd) {
+  std::string out;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return out;
+  char buf[512];
+  while (fgets(buf, sizeof buf, p)) out += buf;
+  pclose(p);
+  return out;
+}
+
+class Server {
+ public:
+  explicit Server(const fs::path& data_dir) {
+    int fds[2];
+    if (pipe(fds) != 0) throw std::runtime_error("pipe");
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
+    posix_spawn_file_actions_addclose(&fa, fds[0]);
+    std::vector<std::string> args = {NAVCAL_BIN, "serve", "--listen", "127.0.0.1:0", "--data-dir", data_dir.string(),
+                                      "--virtual-speed", "200"};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid_, NAVCAL_BIN, &fa, nullptr, argv.data(), environ) != 0) throw std::runtime_error("spawn navcal");
+    posix_spawn_file_actions_destroy(&fa);
+    close(fds[1]);
+    out_ = fdopen(fds[0], "r");
+    // Read stdout until the listening line (and the admin line on a fresh data dir).
+    const std::regex listening(R"(listening on http://127\.0\.0\.1:(\d+))");
+    const std::regex admin(R"(first admin created: username (\S+) password (\S+))");
+    char line[1024];
+    while (fgets(line, sizeof line, out_)) {
+      std::cmatch m;
+      if (std::regex_search(line, m, listening)) port_ = std::stoi(m[1]);
+      if (std::regex_search(line, m, admin)) admin_password_ = m[2];
+      if (port_ && !admin_password_.empty()) break;
+    }
+    if (!port_) throw std::runtime_error("navcal serve did not report its port");
+  }
+  ~Server() {
+    if (pid_ > 0) stop();
+    if (out_) fclose(out_);
+  }
+  int stop() {
+    kill(pid_, SIGTERM);
+    int status = 0;
+    for (int i = 0; i < 200; ++i) {
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    kill(pid_, SIGKILL);
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return -1;
+  }
+  int port() const { return port_; }
+  const std::string& admin_password() const { return admin_password_; }
+
+ private:
+  pid_t pid_ = -1;
+  FILE* out_ = nullptr;
+  int port_ = 0;
+  std::string admin_password_;
+};
+
+}  // namespace
+
+// Guards the issue's end-to-end contract: credentials, refusals as problem+json,
+// the scale-factor job over the API, and results that agree with the virtual
+// station's published truth within their stated U.
+TEST(ServeSystem, ScaleFactorJobOverHttp) {
+  const fs::path dir = fs::temp_directory_path() / ("navcal-system-" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  const std::string token_out = run_capture(std::string(NAVCAL_BIN) + " token create --data-dir " + dir.string() + " --role operator");
+  const std::string token = token_out.substr(0, token_out.find_first_of("\r\n"));
+  ASSERT_EQ(token.rfind("nvc_", 0), 0u) << token_out;
+
+  Server srv(dir);
+  // The token was created before the first start, so there were no users yet: the admin line appears.
+  EXPECT_GE(srv.admin_password().size(), 16u);
+  const int port = srv.port();
+
+  auto health = request(port, http::verb::get, "/api/v1/health", "");
+  EXPECT_EQ(health.status, 200);
+  EXPECT_EQ(health.j()["status"], "ok");
+
+  auto anon = request(port, http::verb::get, "/api/v1/jobs", "");
+  EXPECT_EQ(anon.status, 401);
+  EXPECT_NE(anon.content_type.find("application/problem+json"), std::string::npos);
+
+  auto bad_station = request(port, http::verb::post, "/api/v1/jobs", token, R"({"station": "nowhere", "items": ["scale_factor"]})");
+  EXPECT_EQ(bad_station.status, 404);
+  EXPECT_EQ(bad_station.j()["field"], "/station");
+  auto bad_item = request(port, http::verb::post, "/api/v1/jobs", token, R"({"station": "virtual-1", "items": ["teleport"]})");
+  EXPECT_EQ(bad_item.status, 400);
+  EXPECT_EQ(bad_item.j()["field"], "/items/0");
+  auto too_fast = request(port, http::verb::post, "/api/v1/jobs", token,
+                          R"({"station": "virtual-1", "items": ["scale_factor"], "params": {"scale_factor": {"rates_dps": [10, 450]}}})");
+  EXPECT_EQ(too_fast.status, 400);
+  EXPECT_EQ(too_fast.j()["field"], "/params/scale_factor/rates_dps/1");
+  auto malformed = request(port, http::verb::post, "/api/v1/jobs", token, R"({"station": )");
+  EXPECT_EQ(malformed.status, 400);
+  EXPECT_NE(malformed.content_type.find("application/problem+json"), std::string::npos);
+
+  auto station = request(port, http::verb::get, "/api/v1/stations/virtual-1", token);
+  ASSERT_EQ(station.status, 200) << station.body;
+  const json truth = station.j()["validation_truth"]["terminal"]["gyro"]["scale_factor_ppm"];
+  ASSERT_EQ(truth.size(), 3u);
+
+  auto created = request(port, http::verb::post, "/api/v1/jobs", token,
+                         R"({"station": "virtual-1", "items": ["scale_factor"], "params": {"scale_factor": {"rates_dps": [5, 10, 20, 50, 100, 200]}}})");
+  ASSERT_EQ(created.status, 201) << created.body;
+  const std::int64_t id = created.j()["id"];
+
+  json job;
+  double max_progress = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  do {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    job = request(port, http::verb::get, "/api/v1/jobs/" + std::to_string(id), token).j();
+    max_progress = std::max(max_progress, job["progress"].get<double>());
+  } while ((job["state"] == "queued" || job["state"] == "running") && std::chrono::steady_clock::now() < deadline);
+  ASSERT_EQ(job["state"], "done") << job.dump(2);
+  EXPECT_DOUBLE_EQ(max_progress, 1.0);
+
+  auto results = request(port, http::verb::get, "/api/v1/jobs/" + std::to_string(id) + "/results", token);
+  ASSERT_EQ(results.status, 200);
+  const json rows = results.j()["results"];
+  ASSERT_EQ(rows.size(), 12u) << results.body;
+  std::set<std::string> quantities;
+  for (const auto& r : rows) {
+    quantities.insert(r["quantity"]);
+    EXPECT_EQ(r["item"], "scale_factor");
+    EXPECT_EQ(r["k"].get<double>() >= 2.0, true);
+    if (r["quantity"] == "K_error_ppm") {
+      const int axis = r["axis"] == "x" ? 0 : r["axis"] == "y" ? 1 : 2;
+      EXPECT_NEAR(r["value"].get<double>(), truth[axis].get<double>(), r["U"].get<double>()) << r.dump();
+    }
+  }
+  EXPECT_EQ(quantities, (std::set<std::string>{"K", "K_error_ppm", "nonlinearity_ppm", "asymmetry_ppm"}));
+
+  EXPECT_EQ(srv.stop(), 0);
+  fs::remove_all(dir);
+}
