@@ -30,10 +30,13 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-# Frontend packages from the npm registry (lock file pins versions).
-if [ -f "$here/web/package.json" ]; then
-  if [ ! -d "$here/web/node_modules" ] || [ "$here/web/package-lock.json" -nt "$here/web/node_modules/.package-lock.json" ]; then
-    echo "navcal: installing frontend packages"
-    (cd "$here/web" && npm ci --no-audit --no-fund --loglevel=error)
+# npm packages (lock files pin versions): the web UI, and the browser tests.
+npm_dirs=(web)
+[ "$with_browser" = 1 ] && npm_dirs+=(tests/e2e)
+for d in "${npm_dirs[@]}"; do
+  [ -f "$here/$d/package-lock.json" ] || continue
+  if [ ! -d "$here/$d/node_modules" ] || [ "$here/$d/package-lock.json" -nt "$here/$d/node_modules/.package-lock.json" ]; then
+    echo "navcal: installing npm packages in $d"
+    (cd "$here/$d" && npm ci --no-audit --no-fund --loglevel=error)
   fi
-fi
+done
