@@ -182,6 +182,40 @@ TEST(ScaleFactorJob, DroppedTurntableLinkFailsSafely) {
   EXPECT_TRUE(b.service->results(id)["results"].empty());
 }
 
+// Guards the Modbus-timeout path: replies stall on an open connection, the driver
+// declares the link lost after three failed polls, the job fails naming the
+// turntable and the timeout, the table's watchdog brings it to rest, and every
+// sample the message says was kept is in the database.
+TEST(ScaleFactorJob, StalledTurntableRepliesFailTheJobSafely) {
+  Bench b(50.0, truth_model());
+  json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
+      "params": {"scale_factor": {"rates_dps": [20, 100], "min_record_s": 30}}})"), "tester");
+  const std::int64_t id = job["id"];
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::abs(b.vs->turntable().axis_truth(0).rate_radps) < core::dps_to_radps(10) &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_GT(std::abs(b.vs->turntable().axis_truth(0).rate_radps), core::dps_to_radps(10));
+  b.vs->turntable().inject(drivers::emulators::TableFault::StallReplies);
+
+  json done = b.wait_finished(id, std::chrono::seconds(60));
+  ASSERT_EQ(done["state"], "failed") << done.dump(2);
+  const std::string msg = done["message"];
+  EXPECT_NE(msg.find("turntable"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("timed out"), std::string::npos) << msg;
+  const auto rest_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::abs(b.vs->turntable().axis_truth(0).rate_radps) > 1e-9 && std::chrono::steady_clock::now() < rest_deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_NEAR(b.vs->turntable().axis_truth(0).rate_radps, 0.0, 1e-9);
+
+  const auto open = msg.rfind('(');
+  ASSERT_NE(open, std::string::npos) << msg;
+  const long kept = std::stol(msg.substr(open + 1));
+  db::SampleStore store(b.db);
+  EXPECT_GT(kept, 100) << msg;
+  EXPECT_EQ(store.count_imu(id, "terminal.imu"), kept) << msg;
+}
+
 // Guards the service's refusals (the routes map them to problem+json).
 TEST(ScaleFactorJob, UnknownStationIs404) {
   Bench b(10.0, {});
