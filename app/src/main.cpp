@@ -16,12 +16,11 @@
 #include "navcal/core/units.hpp"
 #include "navcal/db/database.hpp"
 #include "navcal/drivers/emulators/virtual_station.hpp"
-#include "navcal/drivers/modbus_turntable.hpp"
-#include "navcal/drivers/tcp_terminal_link.hpp"
 #include "navcal/server/auth.hpp"
 #include "navcal/server/event_bus.hpp"
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/jobs/station.hpp"
+#include "navcal/server/jobs/virtual_station_entry.hpp"
 #include "navcal/server/server.hpp"
 #include "navcal/server/version.hpp"
 
@@ -132,53 +131,6 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
-/// The virtual terminal's configured error model in edge units: the station's validation truth.
-json validation_truth(const navcal::drivers::emulators::VirtualTerminalConfig& c) {
-  using namespace navcal::core;
-  const auto& g = c.gyro;
-  const auto L = [&](int i, int j) { return rad_to_arcsec(g.misalignment_rad(i, j)); };
-  return {{"terminal",
-           {{"seed", c.seed},
-            {"output_rate_hz", c.output_rate_hz},
-            {"gyro",
-             {{"scale_factor_ppm", {ratio_to_ppm(g.scale_factor_error[0]), ratio_to_ppm(g.scale_factor_error[1]), ratio_to_ppm(g.scale_factor_error[2])}},
-              {"K", {1 + g.scale_factor_error[0], 1 + g.scale_factor_error[1], 1 + g.scale_factor_error[2]}},
-              {"bias_dph", {radps_to_dph(g.bias_radps[0]), radps_to_dph(g.bias_radps[1]), radps_to_dph(g.bias_radps[2])}},
-              {"misalignment_arcsec", {{"yx", L(1, 0)}, {"zx", L(2, 0)}, {"xy", L(0, 1)}, {"zy", L(2, 1)}, {"xz", L(0, 2)}, {"yz", L(1, 2)}}},
-              {"arw_dpsh", radpssqrt_to_dpsh(g.arw_radpsqrts)}}}}}};
-}
-
-std::shared_ptr<navcal::server::jobs::Station> virtual_station_entry(navcal::drivers::emulators::VirtualStation& vs) {
-  using namespace navcal;
-  auto st = std::make_shared<server::jobs::Station>();
-  const auto& cfg = vs.config();
-  st->id = cfg.id;
-  st->name = "Virtual station (" + std::to_string(static_cast<int>(cfg.speed)) + "× real time)";
-  st->kind = "virtual";
-  st->latitude_rad = cfg.latitude_rad;
-  st->height_m = cfg.height_m;
-  st->inner_rate_limit_radps = core::dps_to_radps(cfg.turntable.rate_limit_dps[0]);
-  const std::string tt = vs.turntable_endpoint(), term = vs.terminal_endpoint();
-  st->devices = {{"turntable", "caltt-3", tt}, {"terminal", "gtimu-tcp", term}};
-  auto split = [](const std::string& ep) {
-    auto c = ep.rfind(':');
-    return std::pair{ep.substr(0, c), std::stoi(ep.substr(c + 1))};
-  };
-  st->make_turntable = [split, tt] {
-    drivers::ModbusTurntableConfig c;
-    std::tie(c.host, c.port) = split(tt);
-    return std::make_unique<drivers::ModbusTurntable>(c);
-  };
-  st->make_terminal = [split, term] {
-    drivers::TcpTerminalLinkConfig c;
-    std::tie(c.host, c.port) = split(term);
-    return std::make_unique<drivers::TcpTerminalLink>(c);
-  };
-  st->fixture = std::shared_ptr<drivers::Fixture>(std::shared_ptr<void>(), &vs.fixture());  // owned by the station
-  st->validation_truth_json = validation_truth(vs.terminal().config()).dump();
-  return st;
-}
-
 int cmd_serve(int argc, char** argv) {
   using namespace navcal;
   auto f = parse_flags(argc, argv, 2,
@@ -217,7 +169,7 @@ int cmd_serve(int argc, char** argv) {
     }
     vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
     vs->start();
-    jobs.add_station(virtual_station_entry(*vs));
+    jobs.add_station(server::jobs::virtual_station_entry(*vs));
     spdlog::info("virtual station {}: turntable caltt-3 at {}, terminal gtimu-tcp at {}, {}× real time",
                  vc.id, vs->turntable_endpoint(), vs->terminal_endpoint(), speed);
   }

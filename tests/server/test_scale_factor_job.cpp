@@ -11,12 +11,11 @@
 #include "navcal/db/database.hpp"
 #include "navcal/db/repositories.hpp"
 #include "navcal/drivers/emulators/virtual_station.hpp"
-#include "navcal/drivers/modbus_turntable.hpp"
-#include "navcal/drivers/tcp_terminal_link.hpp"
 #include "navcal/server/api_error.hpp"
 #include "navcal/server/event_bus.hpp"
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/jobs/station.hpp"
+#include "navcal/server/jobs/virtual_station_entry.hpp"
 
 namespace fs = std::filesystem;
 using namespace navcal;
@@ -38,33 +37,7 @@ struct Bench {
     vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
     vs->start();
     service = std::make_unique<server::jobs::JobService>(db, events);
-
-    auto st = std::make_shared<server::jobs::Station>();
-    st->id = "virtual-1";
-    st->name = "test bench";
-    st->kind = "virtual";
-    st->latitude_rad = vc.latitude_rad;
-    st->inner_rate_limit_radps = core::dps_to_radps(400);
-    const auto split = [](const std::string& ep) {
-      auto c = ep.rfind(':');
-      return std::pair{ep.substr(0, c), std::stoi(ep.substr(c + 1))};
-    };
-    const auto tt = split(vs->turntable_endpoint());
-    const auto term = split(vs->terminal_endpoint());
-    st->make_turntable = [tt] {
-      drivers::ModbusTurntableConfig c;
-      c.host = tt.first;
-      c.port = tt.second;
-      return std::make_unique<drivers::ModbusTurntable>(c);
-    };
-    st->make_terminal = [term] {
-      drivers::TcpTerminalLinkConfig c;
-      c.host = term.first;
-      c.port = term.second;
-      return std::make_unique<drivers::TcpTerminalLink>(c);
-    };
-    st->fixture = std::shared_ptr<drivers::Fixture>(std::shared_ptr<void>(), &vs->fixture());
-    service->add_station(st);
+    service->add_station(server::jobs::virtual_station_entry(*vs));
   }
   ~Bench() {
     service->shutdown();
