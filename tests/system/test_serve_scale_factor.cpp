@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <mutex>
 #include <regex>
 #include <string>
 #include <thread>
@@ -74,6 +75,7 @@ class Server {
     posix_spawn_file_actions_t fa;
     posix_spawn_file_actions_init(&fa);
     posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
+    posix_spawn_file_actions_adddup2(&fa, fds[1], 2);
     posix_spawn_file_actions_addclose(&fa, fds[0]);
     std::vector<std::string> args = {NAVCAL_BIN, "serve", "--listen", "127.0.0.1:0", "--data-dir", data_dir.string(),
                                       "--virtual-speed", "200"};
@@ -95,32 +97,58 @@ class Server {
       if (port_ && !admin_password_.empty()) break;
     }
     if (!port_) throw std::runtime_error("navcal serve did not report its port");
+    // Keep draining its output (a full pipe would block the server) for diagnostics.
+    drain_ = std::thread([this] {
+      char buf[1024];
+      while (fgets(buf, sizeof buf, out_)) {
+        std::lock_guard lk(m_);
+        output_ += buf;
+      }
+    });
   }
   ~Server() {
     if (pid_ > 0) stop();
+    if (drain_.joinable()) drain_.join();
     if (out_) fclose(out_);
   }
   int stop() {
-    kill(pid_, SIGTERM);
-    int status = 0;
-    for (int i = 0; i < 200; ++i) {
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (pid_ > 0) kill(pid_, SIGTERM);
+    for (int i = 0; i < 200 && pid_ > 0; ++i) {
+      reap(WNOHANG);
+      if (pid_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
-    kill(pid_, SIGKILL);
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return -1;
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      reap(0);
+      return -1;
+    }
+    return exit_code_;
+  }
+  /// The server's output since start and, when it has exited, how: for failure messages.
+  std::string diagnostics() {
+    reap(WNOHANG);
+    std::lock_guard lk(m_);
+    return (pid_ > 0 ? std::string("navcal serve is running") : "navcal serve exited with " + std::to_string(exit_code_)) +
+           "; its output:\n" + output_;
   }
   int port() const { return port_; }
   const std::string& admin_password() const { return admin_password_; }
 
  private:
+  void reap(int flags) {
+    int status = 0;
+    if (pid_ > 0 && waitpid(pid_, &status, flags) == pid_) {
+      pid_ = -1;
+      exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+  }
+
   pid_t pid_ = -1;
+  int exit_code_ = -1;
   FILE* out_ = nullptr;
+  std::thread drain_;
+  std::mutex m_;
+  std::string output_;
   int port_ = 0;
   std::string admin_password_;
 };
@@ -141,35 +169,44 @@ TEST(ServeSystem, ScaleFactorJobOverHttp) {
   // The token was created before the first start, so there were no users yet: the admin line appears.
   EXPECT_GE(srv.admin_password().size(), 16u);
   const int port = srv.port();
+  // Every request of the test: a transport failure reports the server's state and output.
+  const auto call = [&](http::verb verb, const std::string& target, const std::string& tok, const std::string& body = "") {
+    try {
+      return request(port, verb, target, tok, body);
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << target << ": " << e.what() << "\n" << srv.diagnostics();
+      throw;
+    }
+  };
 
-  auto health = request(port, http::verb::get, "/api/v1/health", "");
+  auto health = call(http::verb::get, "/api/v1/health", "");
   EXPECT_EQ(health.status, 200);
   EXPECT_EQ(health.j()["status"], "ok");
 
-  auto anon = request(port, http::verb::get, "/api/v1/jobs", "");
+  auto anon = call(http::verb::get, "/api/v1/jobs", "");
   EXPECT_EQ(anon.status, 401);
   EXPECT_NE(anon.content_type.find("application/problem+json"), std::string::npos);
 
-  auto bad_station = request(port, http::verb::post, "/api/v1/jobs", token, R"({"station": "nowhere", "items": ["scale_factor"]})");
+  auto bad_station = call(http::verb::post, "/api/v1/jobs", token, R"({"station": "nowhere", "items": ["scale_factor"]})");
   EXPECT_EQ(bad_station.status, 404);
   EXPECT_EQ(bad_station.j()["field"], "/station");
-  auto bad_item = request(port, http::verb::post, "/api/v1/jobs", token, R"({"station": "virtual-1", "items": ["teleport"]})");
+  auto bad_item = call(http::verb::post, "/api/v1/jobs", token, R"({"station": "virtual-1", "items": ["teleport"]})");
   EXPECT_EQ(bad_item.status, 400);
   EXPECT_EQ(bad_item.j()["field"], "/items/0");
-  auto too_fast = request(port, http::verb::post, "/api/v1/jobs", token,
+  auto too_fast = call(http::verb::post, "/api/v1/jobs", token,
                           R"({"station": "virtual-1", "items": ["scale_factor"], "params": {"scale_factor": {"rates_dps": [10, 450]}}})");
   EXPECT_EQ(too_fast.status, 400);
   EXPECT_EQ(too_fast.j()["field"], "/params/scale_factor/rates_dps/1");
-  auto malformed = request(port, http::verb::post, "/api/v1/jobs", token, R"({"station": )");
+  auto malformed = call(http::verb::post, "/api/v1/jobs", token, R"({"station": )");
   EXPECT_EQ(malformed.status, 400);
   EXPECT_NE(malformed.content_type.find("application/problem+json"), std::string::npos);
 
-  auto station = request(port, http::verb::get, "/api/v1/stations/virtual-1", token);
+  auto station = call(http::verb::get, "/api/v1/stations/virtual-1", token);
   ASSERT_EQ(station.status, 200) << station.body;
   const json truth = station.j()["validation_truth"]["terminal"]["gyro"]["scale_factor_ppm"];
   ASSERT_EQ(truth.size(), 3u);
 
-  auto created = request(port, http::verb::post, "/api/v1/jobs", token,
+  auto created = call(http::verb::post, "/api/v1/jobs", token,
                          R"({"station": "virtual-1", "items": ["scale_factor"], "params": {"scale_factor": {"rates_dps": [5, 10, 20, 50, 100, 200]}}})");
   ASSERT_EQ(created.status, 201) << created.body;
   const std::int64_t id = created.j()["id"];
@@ -179,13 +216,13 @@ TEST(ServeSystem, ScaleFactorJobOverHttp) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
   do {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    job = request(port, http::verb::get, "/api/v1/jobs/" + std::to_string(id), token).j();
+    job = call(http::verb::get, "/api/v1/jobs/" + std::to_string(id), token).j();
     max_progress = std::max(max_progress, job["progress"].get<double>());
   } while ((job["state"] == "queued" || job["state"] == "running") && std::chrono::steady_clock::now() < deadline);
   ASSERT_EQ(job["state"], "done") << job.dump(2);
   EXPECT_DOUBLE_EQ(max_progress, 1.0);
 
-  auto results = request(port, http::verb::get, "/api/v1/jobs/" + std::to_string(id) + "/results", token);
+  auto results = call(http::verb::get, "/api/v1/jobs/" + std::to_string(id) + "/results", token);
   ASSERT_EQ(results.status, 200);
   const json rows = results.j()["results"];
   ASSERT_EQ(rows.size(), 12u) << results.body;
