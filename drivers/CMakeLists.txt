@@ -7,3 +7,5 @@ target_link_libraries(navcal_drivers
 # Sources of the turntable side and of the terminal side.
 include(turntable.cmake OPTIONAL)
 include(terminal.cmake OPTIONAL)
+# Record formats (parsers and framers, no sockets).
+include(formats.cmake OPTIONAL)

@@ -8,3 +8,6 @@ add_executable(navcal_core_tests
 )
 target_link_libraries(navcal_core_tests PRIVATE navcal::core GTest::gtest_main)
 gtest_discover_tests(navcal_core_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 30)
+include(navigation_tests.cmake OPTIONAL)
+include(estimators_tests.cmake OPTIONAL)
+include(analysis_tests.cmake OPTIONAL)

@@ -4,3 +4,4 @@ gtest_discover_tests(navcal_drivers_tests PROPERTIES LABELS unit DISCOVERY_TIMEO
 # Tests of the turntable side and of the terminal side.
 include(turntable_tests.cmake OPTIONAL)
 include(terminal_tests.cmake OPTIONAL)
+include(formats_tests.cmake OPTIONAL)

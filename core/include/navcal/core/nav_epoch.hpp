@@ -1,0 +1,48 @@
+#pragma once
+// One epoch of a navigation record (terminal output, reference or truth), in SI
+// and radians. Fields a format does not carry are NaN (or -1 for counts).
+//
+// Conventions (navcal's one statement of them; see frames.hpp for C_b_n):
+//   navigation frame ENU; velocity v_enu_mps = (east, north, up);
+//   heading: angle of body X from true north, positive toward east, [0, 2π);
+//   pitch: nose up positive, [−π/2, π/2]; roll: right side down positive, (−π, π].
+#include <Eigen/Core>
+#include <cstdint>
+#include <limits>
+
+#include "navcal/core/time.hpp"
+
+namespace navcal::core {
+
+/// The solution type a terminal reports for an epoch.
+enum class NavSolution : std::uint8_t {
+  Unknown,       ///< the format does not say
+  None,          ///< no solution (not initialised, invalid)
+  InertialOnly,  ///< dead reckoning: no GNSS (an outage)
+  Single,        ///< GNSS single point (or GNSS/INS with it)
+  Dgnss,         ///< differential
+  RtkFloat,
+  RtkFixed,
+};
+
+struct NavEpoch {
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+  GpsTimeNs t = 0;                 ///< time tag, ns since the GPS epoch (GPST)
+  double lat_rad = kNaN;           ///< geodetic latitude (WGS-84)
+  double lon_rad = kNaN;           ///< longitude
+  double height_m = kNaN;          ///< ellipsoidal height (or MSL where the format says so; see source)
+  Eigen::Vector3d v_enu_mps{kNaN, kNaN, kNaN};
+  double heading_rad = kNaN;
+  double pitch_rad = kNaN;
+  double roll_rad = kNaN;
+  NavSolution solution = NavSolution::Unknown;
+  int satellites = -1;             ///< used in the solution; -1 when absent
+  double pdop = kNaN;
+
+  bool has_position() const { return lat_rad == lat_rad && lon_rad == lon_rad && height_m == height_m; }
+  bool has_velocity() const { return v_enu_mps.allFinite(); }
+  bool has_attitude() const { return heading_rad == heading_rad && pitch_rad == pitch_rad && roll_rad == roll_rad; }
+};
+
+}  // namespace navcal::core
