@@ -347,6 +347,34 @@ TEST_F(Loopback, SeveralClientsReceiveTheSameStream) {
   }
 }
 
+// Guards the terminal's write path against clients that hang up while a write is
+// in flight (a job's link closing between axes): the terminal keeps serving, and
+// the client that stays connected loses nothing. (Run under the asan preset, a
+// freed write buffer shows up here.)
+TEST_F(Loopback, ClientsHangingUpMidStreamLeaveTheOthersWhole) {
+  start();
+  warm_up();
+  TcpTerminalLinkConfig lc;
+  lc.port = vt->port();
+  std::vector<core::ImuSample> got;
+  for (int round = 0; round < 60; ++round) {
+    TcpTerminalLink passer(lc);
+    passer.open();
+    plate.run(*vt, 0.05);
+    (void)passer.next_imu(round % 2 ? 5ms : 0ms);
+    passer.close();  // while the terminal is writing to it
+    while (auto s = link->next_imu(0ms)) {
+      EXPECT_EQ(s->device_time_ns - last.device_time_ns, kPeriodNs);
+      last = *s;
+      got.push_back(*s);
+    }
+  }
+  plate.run(*vt, 0.1);
+  const auto tail = read_chain();
+  EXPECT_EQ(last.device_time_ns, last_epoch_fed());
+  EXPECT_GE(got.size() + tail.size(), 60u * 5u);
+}
+
 TEST(TcpTerminalLink, RefusedConnectionNamesTheTerminal) {
   int port = 0;
   {

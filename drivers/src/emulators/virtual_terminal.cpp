@@ -231,7 +231,7 @@ struct VirtualTerminal::Impl {
     tcp::socket socket;
     std::deque<std::shared_ptr<const std::string>> out;
     std::size_t queued_bytes = 0;
-    bool writing = false, closing = false;
+    bool writing = false, closing = false, dropped = false;
     std::array<char, 256> rx{};
 
     void start() { do_read(); }
@@ -260,12 +260,18 @@ struct VirtualTerminal::Impl {
 
     void do_write() {
       writing = true;
-      asio::async_write(socket, asio::buffer(*out.front()),
-                        [self = shared_from_this()](const boost::system::error_code& ec, std::size_t) { self->on_write(ec); });
+      // The handler owns the buffer in flight: drop() may clear the queue before the
+      // write completes (the client hung up while we were sending).
+      auto buf = out.front();
+      asio::async_write(socket, asio::buffer(*buf),
+                        [self = shared_from_this(), buf](const boost::system::error_code& ec, std::size_t) {
+                          self->on_write(ec);
+                        });
     }
 
     void on_write(const boost::system::error_code& ec) {
       writing = false;
+      if (dropped) return;  // the queue is gone; a write may still have completed without error
       if (ec) {
         drop();  // the client went away (or we closed it): quiet
         return;
@@ -290,6 +296,8 @@ struct VirtualTerminal::Impl {
     }
 
     void drop() {
+      if (dropped) return;
+      dropped = true;
       closing = true;
       boost::system::error_code ignored;
       socket.close(ignored);
