@@ -262,6 +262,28 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
 
+  /jobs/{id}/record.csv:
+    get:
+      tags: [jobs]
+      operationId: getJobRecord
+      summary: The job's raw turntable record, in the layout `navcal analyze imu` reads.
+      description: |
+        Columns time_s, step, test, orientation, heading_deg, rate_dps, gyro_x_dps,
+        gyro_y_dps, gyro_z_dps, accel_x_mps2, accel_y_mps2, accel_z_mps2; one row per
+        terminal sample inside a procedure step's recording window. Numbers are in
+        their shortest exact form.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The record (CSV with a header row).
+          content:
+            text/csv:
+              schema: {type: string}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
   /jobs/{id}/cancel:
     post:
       tags: [jobs]

@@ -93,5 +93,20 @@ test('scale-factor job on virtual-1: live progress, then K error per axis with U
     }
   });
 
+  await test.step('the raw record downloads in the analyze-imu layout', async () => {
+    const link = page.getByTestId('record-download');
+    await expect(link).toBeVisible();
+    const href = await link.getAttribute('href');
+    expect(href).toBe(`/api/v1/jobs/${jobId}/record.csv`);
+    const resp = await page.request.get(new URL(href ?? '', navcal.url).toString());
+    expect(resp.status()).toBe(200);
+    const text = await resp.text();
+    const lines = text.trimEnd().split('\n');
+    expect(lines[0]).toBe(
+      'time_s,step,test,orientation,heading_deg,rate_dps,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2',
+    );
+    expect(lines.length, 'one row per recorded sample in the step windows').toBeGreaterThan(1000);
+  });
+
   await page.screenshot({ path: path.join(here, 'test-results', 'scale-factor-job.png'), fullPage: true });
 });

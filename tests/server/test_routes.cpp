@@ -355,6 +355,13 @@ TEST_F(RoutesTest, CreateGetAndResults) {
   EXPECT_EQ(res["job_id"], id);
   EXPECT_TRUE(res["results"].is_array());
 
+  r = get("/api/v1/jobs/" + std::to_string(id) + "/record.csv", bearer());
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_TRUE(header_or_empty(r, "Content-Type").starts_with("text/csv"));
+  EXPECT_NE(header_or_empty(r, "Content-Disposition").find("navcal-job-" + std::to_string(id) + "-record.csv"),
+            std::string::npos);
+  EXPECT_TRUE(r.body.starts_with("time_s,step,test,orientation,heading_deg,rate_dps,gyro_x_dps")) << r.body.substr(0, 200);
+
   r = get("/api/v1/jobs", bearer());
   ASSERT_EQ(r.status, 200);
   bool listed = false;
@@ -382,6 +389,8 @@ TEST_F(RoutesTest, CreateGetAndResults) {
   expect_problem(get("/api/v1/jobs/-3/results", bearer()), 400, "id");
   expect_problem(get("/api/v1/jobs/99999999", bearer()), 404);
   expect_problem(get("/api/v1/jobs/99999999/results", bearer()), 404);
+  expect_problem(get("/api/v1/jobs/99999999/record.csv", bearer()), 404);
+  expect_problem(get("/api/v1/jobs/1/record.csv", {}), 401);
 
   // Cancel: 200 with the job while it is queued or running; 409 only once it has ended.
   r = call(request("POST", "/api/v1/jobs/" + std::to_string(id) + "/cancel", bearer()));

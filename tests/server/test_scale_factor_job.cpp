@@ -5,8 +5,11 @@
 
 #include <chrono>
 #include <filesystem>
+#include <map>
+#include <sstream>
 #include <thread>
 
+#include "navcal/core/orientation.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/db/database.hpp"
 #include "navcal/db/repositories.hpp"
@@ -14,6 +17,7 @@
 #include "navcal/server/api_error.hpp"
 #include "navcal/server/event_bus.hpp"
 #include "navcal/server/jobs/job_service.hpp"
+#include "navcal/server/jobs/record_export.hpp"
 #include "navcal/server/jobs/station.hpp"
 #include "navcal/server/jobs/virtual_station_entry.hpp"
 
@@ -121,6 +125,41 @@ TEST(ScaleFactorJob, AgreesWithVirtualTruthWithinU) {
     // The window is a whole number of turns by device time (to one 10 ms sample).
     const double turns = std::abs(s.rate_dps) * core::seconds_between(s.t_start_ns, s.t_end_ns) / 360.0;
     EXPECT_NEAR(turns, std::round(turns), std::abs(s.rate_dps) * 0.011 / 360.0 + 1e-9) << s.rate_dps;
+  }
+
+  // The raw record exports to the `navcal analyze imu` layout: every sample of
+  // every step window, with the step's table state, values as recorded.
+  const std::string csv = b.service->record_csv(id);
+  std::istringstream in(csv);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_EQ(line, server::jobs::kTurntableRecordHeader);
+  std::map<std::string, std::vector<std::vector<std::string>>> by_step;
+  double prev_t = -1;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ls(line);
+    for (std::string c; std::getline(ls, c, ',');) f.push_back(c);
+    ASSERT_EQ(f.size(), 12u) << line;
+    EXPECT_GT(std::stod(f[0]), prev_t) << "time_s increases";
+    prev_t = std::stod(f[0]);
+    by_step[f[1]].push_back(f);
+  }
+  ASSERT_EQ(by_step.size(), rows.size());
+  for (const auto& s : rows) {
+    const auto& r = by_step["scale_factor-" + std::to_string(s.seq)];
+    ASSERT_EQ(static_cast<std::int64_t>(r.size()),
+              static_cast<std::int64_t>(store.read_imu(id, "terminal.imu", s.t_start_ns, s.t_end_ns).size()));
+    ASSERT_FALSE(r.empty());
+    EXPECT_EQ(r[0][2], "rate");
+    EXPECT_EQ(r[0][3], s.orientation);
+    EXPECT_DOUBLE_EQ(std::stod(r[0][5]), s.rate_dps);
+    // The sensitive axis's mean output over the whole turns ≈ K·(rate + earth-rate component).
+    const int col = 6 + core::vertical_body_axis(*core::parse_axis_up(s.orientation));
+    double sum = 0;
+    for (const auto& f : r) sum += std::stod(f[col]);
+    const double mean_dps = sum / static_cast<double>(r.size());
+    EXPECT_NEAR(mean_dps / s.rate_dps, 1.0, 1e-3) << s.orientation << " " << s.rate_dps;
   }
 }
 

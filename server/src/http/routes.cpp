@@ -385,7 +385,7 @@ std::variant<Principal, HttpResponse> Router::authorize_websocket(const HttpRequ
 
 struct Router::Route {
   enum Id {
-    none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_cancel, ws
+    none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_record, job_cancel, ws
   } id = none;
   std::string allow;  ///< the Allow header: methods this path accepts
   std::string param;  ///< the path parameter (raw)
@@ -412,6 +412,8 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
   else if (n == 2 && is(0, "jobs") && param_ok) rt = {Route::job, "GET, HEAD", std::string(seg[1])};
   else if (n == 3 && is(0, "jobs") && param_ok && is(2, "results"))
     rt = {Route::job_results, "GET, HEAD", std::string(seg[1])};
+  else if (n == 3 && is(0, "jobs") && param_ok && is(2, "record.csv"))
+    rt = {Route::job_record, "GET, HEAD", std::string(seg[1])};
   else if (n == 3 && is(0, "jobs") && param_ok && is(2, "cancel"))
     rt = {Route::job_cancel, "POST", std::string(seg[1])};
   else if (n == 1 && is(0, "ws")) rt = {Route::ws, "GET", ""};
@@ -507,6 +509,7 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     }
     case Route::job:
     case Route::job_results:
+    case Route::job_record:
     case Route::job_cancel: {
       auto id = id_of(rt.param);
       if (auto* r = std::get_if<HttpResponse>(&id)) {
@@ -516,6 +519,15 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
       const std::int64_t job_id = std::get<std::int64_t>(id);
       if (rt.id == Route::job) return json_response(200, jobs_.get(job_id));
       if (rt.id == Route::job_results) return json_response(200, jobs_.results(job_id));
+      if (rt.id == Route::job_record) {
+        HttpResponse r;
+        r.status = 200;
+        r.body = jobs_.record_csv(job_id);
+        r.set_header("Content-Type", "text/csv; charset=utf-8");
+        r.set_header("Content-Disposition", "attachment; filename=\"navcal-job-" + std::to_string(job_id) + "-record.csv\"");
+        r.set_header("Cache-Control", "no-store");
+        return r;
+      }
       if (auto denied = need_operator()) return std::move(*denied);
       auto j = jobs_.cancel(job_id, who.name);
       audit(who.name, "job.cancel", "job " + std::to_string(job_id));

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <ctime>
+#include <sstream>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -16,6 +17,7 @@
 #include "navcal/server/api_error.hpp"
 #include "navcal/server/jobs/job_request.hpp"
 #include "navcal/server/jobs/procedure.hpp"
+#include "navcal/server/jobs/record_export.hpp"
 #include "navcal/server/jobs/station.hpp"
 #include "navcal/core/scale_factor.hpp"
 #include "navcal/core/uncertainty.hpp"
@@ -350,6 +352,13 @@ nlohmann::json JobService::results(std::int64_t id) const {
   json out = {{"job_id", id}, {"state", j->state}, {"results", json::array()}};
   for (const auto& r : impl_->results.for_job(id)) out["results"].push_back(result_json(r));
   return out;
+}
+
+std::string JobService::record_csv(std::int64_t id) const {
+  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  std::ostringstream out;
+  write_turntable_record_csv(impl_->db, id, out);
+  return std::move(out).str();
 }
 
 nlohmann::json JobService::cancel(std::int64_t id, const std::string& user) {

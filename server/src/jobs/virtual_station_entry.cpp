@@ -51,6 +51,10 @@ std::shared_ptr<Station> virtual_station_entry(drivers::emulators::VirtualStatio
   st->make_turntable = [tt] {
     drivers::ModbusTurntableConfig c;
     std::tie(c.host, c.port) = split_endpoint(tt);
+    // The emulated table shares the CPU with the job and the server (and, at high
+    // virtual speed, with its own physics): allow it more time per reply than a
+    // hardware table's 100 ms before a poll counts as failed.
+    c.response_timeout_ms = 300;
     return std::make_unique<drivers::ModbusTurntable>(c);
   };
   st->make_terminal = [term] {

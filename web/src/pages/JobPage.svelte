@@ -85,6 +85,9 @@
         <ProgressBar value={job.progress} label="Job progress" message={job.message ?? ''} testid="job-progress" />
         <p class="message" aria-live="polite" data-testid="job-message">{job.message ?? ''}</p>
       </div>
+      {#if !ACTIVE_STATES.includes(job.state)}
+        <p class="small"><a href="/api/v1/jobs/{job.id}/record.csv" download data-testid="record-download">Download the raw record (CSV, the layout of <code>navcal analyze imu</code>)</a></p>
+      {/if}
     </section>
 
     {#if job.state === 'failed'}

@@ -34,6 +34,9 @@ class JobService {
   nlohmann::json list(int limit, const std::string& cursor) const;
   /// GET /api/v1/jobs/{id}/results → {"results": [{"item","axis","quantity","value","unit","U","k"}, …]}.
   nlohmann::json results(std::int64_t id) const;
+  /// GET /api/v1/jobs/{id}/record.csv → the raw turntable record in the layout of
+  /// `navcal analyze imu` (see record_export.hpp); 404 ApiError.
+  std::string record_csv(std::int64_t id) const;
   /// POST /api/v1/jobs/{id}/cancel → job JSON.
   nlohmann::json cancel(std::int64_t id, const std::string& user);
   /// GET /api/v1/stations → {"stations": [{"id","name","state","current_job", "devices": [...]}, …]}.
