@@ -215,6 +215,8 @@ struct ModbusTurntable::Impl {
     for (int i = 0; i < 3; ++i)
       if (Io io = read_input(c3::axis_base(i + 1), kAxisBlock, ax[i].data()); !io.ok) return io;
     out = decode(g, ax);
+    out.host_steady_ns =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
     return {};
   }
 

@@ -214,7 +214,9 @@ TEST(ScaleFactorJob, StalledTurntableRepliesFailTheJobSafely) {
   ASSERT_EQ(done["state"], "failed") << done.dump(2);
   const std::string msg = done["message"];
   EXPECT_NE(msg.find("turntable"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("timed out"), std::string::npos) << msg;
+  // Either the driver's verdict (three polls timed out) or the procedure's (the
+  // status stopped while the terminal streamed), whichever comes first.
+  EXPECT_TRUE(msg.find("timed out") != std::string::npos || msg.find("time out") != std::string::npos) << msg;
   const auto rest_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (std::abs(b.vs->turntable().axis_truth(0).rate_radps) > 1e-9 && std::chrono::steady_clock::now() < rest_deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));

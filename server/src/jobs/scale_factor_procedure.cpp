@@ -5,6 +5,7 @@
 // horizontal earth rate and cross-axis couplings average out), and the input
 // rate about the sensitive axis is Ω = s·(ω_table + ω_ie·sinφ), s = ±1 for the
 // axis pointing up or down.
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -38,15 +39,50 @@ double step_seconds(const ScaleFactorParams& p, double rate_dps) {
   return 2 * rate_dps / p.accel_dps2 + p.settle_s + turns * 360.0 / rate_dps;
 }
 
+// The table's status as of `smp`: refuses a status that is much older than the
+// sample (the table stopped answering while the terminal still streams), so a
+// job fails naming the table's silence rather than a symptom of it.
+drivers::TurntableStatus table_status(ProcedureContext& ctx, const core::ImuSample& smp) {
+  drivers::TurntableStatus st = ctx.table.status();  // throws once the link is lost
+  constexpr std::int64_t kStaleNs = 1'500'000'000;
+  if (st.host_steady_ns != 0 && smp.host_steady_ns - st.host_steady_ns > kStaleNs)
+    throw drivers::DeviceError(ctx.table.name(), "no status reply for " +
+                                                     std::to_string((smp.host_steady_ns - st.host_steady_ns) / 1'000'000) +
+                                                     " ms: the table's replies time out or have stopped");
+  return st;
+}
+
+/// Whether `st` was read after `smp` arrived. The driver polls on the wall clock,
+/// so at high virtual speed a status can lag the samples by seconds of device
+/// time: a device-time budget is only judged on a status newer than the sample
+/// that crossed it.
+bool status_newer_than(const drivers::TurntableStatus& st, const core::ImuSample& smp) {
+  return st.host_steady_ns >= smp.host_steady_ns;
+}
+
+// On a device-time budget running out: when the table's last status is older than
+// a few polls, the table has stopped answering, which is the failure to report.
+std::string table_silence(ProcedureContext& ctx) {
+  const drivers::TurntableStatus st = ctx.table.status();  // throws once the link is lost
+  const std::int64_t now =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  constexpr std::int64_t kFreshNs = 200'000'000;  // five polls at 25 Hz
+  if (st.host_steady_ns == 0 || now - st.host_steady_ns <= kFreshNs) return "";
+  return " (no status reply for " + std::to_string((now - st.host_steady_ns) / 1'000'000) +
+         " ms: the table's replies time out or have stopped)";
+}
+
 // Wait, by the terminal's time tags, until the inner axis is at rest.
 void wait_for_rest(ProcedureContext& ctx, const std::string& orient, double timeout_s) {
   const GpsTimeNs t0 = ctx.next_sample(orient).device_time_ns;
   for (;;) {
     const auto s = ctx.next_sample(orient);
-    const auto& ax = ctx.table.status().axis(TableAxis::Inner);
+    const drivers::TurntableStatus st = table_status(ctx, s);
+    const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
     if (!ax.moving && std::abs(ax.rate_radps) < core::dps_to_radps(1e-3)) return;
-    if (core::seconds_between(t0, s.device_time_ns) > timeout_s)
-      throw drivers::DeviceError(ctx.table.name(), "inner axis did not come to rest within " + std::to_string(static_cast<int>(timeout_s)) + " s");
+    if (core::seconds_between(t0, s.device_time_ns) > timeout_s && status_newer_than(st, s))
+      throw drivers::DeviceError(ctx.table.name(), "inner axis did not come to rest within " +
+                                                       std::to_string(static_cast<int>(timeout_s)) + " s" + table_silence(ctx));
   }
 }
 
@@ -126,15 +162,17 @@ std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFa
         GpsTimeNs t_at = 0;
         for (;;) {
           const auto smp = ctx.next_sample(orient);
-          const auto& ax = ctx.table.status().axis(TableAxis::Inner);
+          const drivers::TurntableStatus st = table_status(ctx, smp);
+          const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
           if (ax.at_rate && std::abs(ax.rate_radps - rate_radps) <= 1e-3 * std::abs(rate_radps) + core::dps_to_radps(0.01)) {
             t_at = smp.device_time_ns;
             break;
           }
           if (ax.fault) throw drivers::DeviceError(ctx.table.name(), "inner axis fault " + std::to_string(ax.fault_code) + " while accelerating to " + rate_label(rate_dps));
-          if (core::seconds_between(t_cmd, smp.device_time_ns) > reach_budget_s)
+          if (core::seconds_between(t_cmd, smp.device_time_ns) > reach_budget_s && status_newer_than(st, smp))
             throw drivers::DeviceError(ctx.table.name(), "inner axis did not reach " + rate_label(rate_dps) + " within " +
-                                                             std::to_string(static_cast<int>(reach_budget_s)) + " s");
+                                                             std::to_string(static_cast<int>(reach_budget_s)) + " s" +
+                                                             table_silence(ctx));
         }
 
         // Settle, then record exactly `turns` turns of device time.
@@ -149,8 +187,8 @@ std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFa
         std::int64_t n = 0;
         GpsTimeNs t_last = t0;
         while (smp.device_time_ns < t1) {
-          const auto& ax = ctx.table.status().axis(TableAxis::Inner);
-          if (!ax.at_rate) throw drivers::DeviceError(ctx.table.name(), "inner axis left the at-rate window while recording " + where);
+          const drivers::TurntableStatus st = table_status(ctx, smp);
+          if (!st.axis(TableAxis::Inner).at_rate) throw drivers::DeviceError(ctx.table.name(), "inner axis left the at-rate window while recording " + where);
           const double f = smp.gyro_radps[axis];
           sum += f;
           sum_sq += f * f;

@@ -33,8 +33,14 @@ struct TurntableStatus {
   bool estop = false;                ///< hardware or soft e-stop active
   bool watchdog_tripped = false;
   std::uint32_t cycle_count = 0;
+  /// Host monotonic clock (steady_clock, ns) when this status was read from the
+  /// table; 0 when it never was. Lets a caller see that replies have stopped
+  /// before the driver's three failed polls declare the link lost.
+  std::int64_t host_steady_ns = 0;
   std::array<AxisStatus, 3> axes{};  ///< index 0 inner, 1 middle, 2 outer
-  const AxisStatus& axis(TableAxis a) const { return axes[static_cast<int>(a) - 1]; }
+  const AxisStatus& axis(TableAxis a) const& { return axes[static_cast<int>(a) - 1]; }
+  /// On a temporary (`table.status().axis(…)`) a copy: a reference would dangle.
+  AxisStatus axis(TableAxis a) const&& { return axes[static_cast<int>(a) - 1]; }
 };
 
 /// Link state of a driver: LinkLost is latched until reconnect() succeeds.
