@@ -224,3 +224,40 @@ TEST(LineFramer, LengthCapIsExclusiveOfTheTerminator) {
     EXPECT_EQ(f.overlong(), 1u);
   }
 }
+
+// Terminal logs end lines with "\n", "\r\n" or a lone "\r" (old serial
+// loggers); a lone CR must end the line, not glue two sentences together.
+TEST(LineFramer, LoneCarriageReturnEndsALine) {
+  LineFramer f;
+  const auto lines = frame_all(f, {std::string(kSamples[0]) + "\r" + kSamples[1] + "\r" + kSamples[2] + "\r"});
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_EQ(lines[2], kSamples[2]);
+  EXPECT_EQ(f.skipped_bytes(), 0u);
+}
+
+TEST(LineFramer, LineNumbersCountEveryTerminatorOnce) {
+  LineFramer f;
+  std::vector<std::uint64_t> numbers;
+  const std::string stream = std::string("garbage\r\n\n") + kSamples[0] + "\r\n" + kSamples[1] + "\r" + kSamples[2] + "\n";
+  for (std::size_t cut = 0; cut <= stream.size(); ++cut) {
+    LineFramer g;
+    numbers.clear();
+    for (const auto& part : {stream.substr(0, cut), stream.substr(cut)})
+      g.push(part, [&](std::string_view) { numbers.push_back(g.line_number()); });
+    ASSERT_EQ(numbers, (std::vector<std::uint64_t>{3, 4, 5})) << "cut at " << cut;
+  }
+}
+
+TEST(LineFramer, AnyLineModeAndFinishFlushTheLastLine) {
+  LineFramer f(512, LineFramer::Mode::AnyLine);
+  std::vector<std::string> lines;
+  const auto keep = [&](std::string_view l) { lines.emplace_back(l); };
+  f.push("# comment\r\n\r\ngps_week,gps_tow_s\n2168,1.0$x\r2168,", keep);
+  f.push("2.0", keep);
+  f.finish(keep);
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_EQ(lines[0], "# comment");
+  EXPECT_EQ(lines[2], "2168,1.0$x");  // no start characters in this mode
+  EXPECT_EQ(lines[3], "2168,2.0");
+  EXPECT_EQ(f.line_number(), 5u);
+}

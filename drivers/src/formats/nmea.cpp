@@ -3,44 +3,28 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <system_error>
 
 #include "navcal/core/time.hpp"
 #include "navcal/core/units.hpp"
+#include "text_fields.hpp"
 
 namespace navcal::drivers::formats {
 namespace {
 
 constexpr char kHex[] = "0123456789ABCDEF";
 
-bool is_start(char c) { return c == '$' || c == '#'; }
-
-int hex_value(char c) {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;  // accepted on input; we emit upper case
-  return -1;
-}
+using detail::hex_value;  // lower case accepted on input; we emit upper case
 
 // The highest GPS week accepted: 4-digit weeks reach the year 2171, and keep
 // week·604800·1e9 ns far inside int64.
 constexpr long kMaxGpsWeek = 9999;
 
-// Whole-field numbers only: from_chars must consume every character, so "1.0x",
-// "", " 1" and "+1" are all rejected (the terminal never emits them).
-bool parse_double(std::string_view f, double& out) {
-  if (f.empty()) return false;
-  const auto [p, ec] = std::from_chars(f.data(), f.data() + f.size(), out, std::chars_format::general);
-  return ec == std::errc() && p == f.data() + f.size();
-}
-
-bool parse_long(std::string_view f, long& out) {
-  if (f.empty()) return false;
-  const auto [p, ec] = std::from_chars(f.data(), f.data() + f.size(), out, 10);
-  return ec == std::errc() && p == f.data() + f.size();
-}
+using detail::parse_double;
+using detail::parse_long;
 
 // Fixed-point text with `decimals` digits; "-0.0000" is written as "0.0000" so
 // that a value that rounds to zero does not carry a meaningless sign.
@@ -61,8 +45,19 @@ void append_int(std::string& out, long long v) {
 }  // namespace
 
 std::uint8_t nmea_checksum(std::string_view body) {
-  std::uint8_t x = 0;
-  for (char c : body) x ^= static_cast<std::uint8_t>(c);
+  // XOR is byte-wise: fold eight bytes at a time, then the bytes of the word.
+  std::uint64_t w8 = 0;
+  std::size_t i = 0;
+  for (; i + 8 <= body.size(); i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, body.data() + i, 8);
+    w8 ^= w;
+  }
+  w8 ^= w8 >> 32;
+  w8 ^= w8 >> 16;
+  w8 ^= w8 >> 8;
+  auto x = static_cast<std::uint8_t>(w8 & 0xFFu);
+  for (; i < body.size(); ++i) x ^= static_cast<std::uint8_t>(body[i]);
   return x;
 }
 
@@ -79,84 +74,6 @@ std::string nmea_frame(std::string_view body) {
   return out;
 }
 
-// Byte-level semantics (independent of how the stream is split across push()
-// calls):
-//  - outside a line, bytes up to the next '$' or '#' are skipped and counted;
-//  - inside a line, '\n' ends it (one trailing '\r' is removed);
-//  - a start character inside a line begins a new line: the unterminated
-//    fragment before it is skipped and counted (a sentence cut short by a
-//    glitch must not swallow the good sentence that follows it);
-//  - once a line exceeds max_line bytes (terminator excluded) it is counted as
-//    overlong and everything up to the next '\n' is dropped.
-void LineFramer::push(std::string_view bytes, const std::function<void(std::string_view)>& on_line) {
-  const std::size_t n = bytes.size();
-  std::size_t i = 0;
-  while (i < n) {
-    if (discarding_) {
-      const auto nl = bytes.find('\n', i);
-      if (nl == std::string_view::npos) return;
-      discarding_ = false;
-      i = nl + 1;
-      continue;
-    }
-    bool fresh = false;  // the line starts at bytes[i]
-    if (!in_line_) {
-      std::size_t j = i;
-      while (j < n && !is_start(bytes[j])) ++j;
-      skipped_ += j - i;
-      if (j == n) return;
-      i = j;
-      in_line_ = true;
-      fresh = true;
-      buf_.clear();
-    }
-    // The segment [i, k) holds no terminator and no further start character.
-    std::size_t k = fresh ? i + 1 : i;
-    while (k < n && bytes[k] != '\n' && !is_start(bytes[k])) ++k;
-    const std::size_t len = buf_.size() + (k - i);
-    const bool ends_cr = (k > i) ? bytes[k - 1] == '\r' : (!buf_.empty() && buf_.back() == '\r');
-    // A trailing '\r' may still turn out to be the first half of "\r\n".
-    const bool may_end_with_crlf = (k == n || bytes[k] == '\n') && ends_cr;
-    const std::size_t content = len - (may_end_with_crlf ? 1 : 0);
-    if (content > max_line_) {
-      ++overlong_;
-      in_line_ = false;
-      buf_.clear();
-      if (k < n && bytes[k] == '\n') {
-        i = k + 1;
-      } else {
-        discarding_ = true;
-        i = k;
-      }
-      continue;
-    }
-    if (k == n) {
-      buf_.append(bytes.substr(i, k - i));
-      return;
-    }
-    if (bytes[k] == '\n') {
-      std::string_view line;
-      if (buf_.empty()) {
-        line = bytes.substr(i, k - i);  // zero-copy: the whole line is in this chunk
-      } else {
-        buf_.append(bytes.substr(i, k - i));
-        line = buf_;
-      }
-      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-      on_line(line);
-      in_line_ = false;
-      buf_.clear();
-      i = k + 1;
-    } else {
-      // A new start character inside an unterminated line.
-      skipped_ += len;
-      in_line_ = false;
-      buf_.clear();
-      i = k;
-    }
-  }
-}
-
 std::string_view to_string(ParseError e) {
   switch (e) {
     case ParseError::None: return "ok";
@@ -167,6 +84,11 @@ std::string_view to_string(ParseError e) {
     case ParseError::FieldCount: return "wrong number of fields";
     case ParseError::BadNumber: return "field is not a finite number";
     case ParseError::OutOfRange: return "field value out of range";
+    case ParseError::MissingField: return "required field is empty";
+    case ParseError::NoDate: return "time of day without a known UTC date (no RMC/ZDA and no date given)";
+    case ParseError::BadHeader: return "header row lacks a required column";
+    case ParseError::Unsupported: return "message cannot be converted with the given options";
+    case ParseError::Overlong: return "line longer than the length cap";
   }
   return "unknown parse error";
 }

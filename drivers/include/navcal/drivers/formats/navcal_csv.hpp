@@ -1,0 +1,73 @@
+#pragma once
+// navcal's own CSV records, one header row then one row per epoch/sample:
+//   navigation: gps_week,gps_tow_s,lat_deg,lon_deg,height_m,ve_mps,vn_mps,vu_mps,heading_deg,pitch_deg,roll_deg
+//   IMU:        gps_week,gps_tow_s,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2
+// Reading: columns are found by header name, in any order; gps_week and
+// gps_tow_s are required, the others fill what they name when present (an
+// empty cell is NaN); unknown columns are skipped; a header with any gyro_* or
+// accel_* column makes an IMU record, otherwise a navigation record. Lines
+// starting with '#' are comments; spaces around cells are ignored; a UTF-8
+// byte-order mark is skipped.
+// Writing: exactly the columns above; NaN is an empty cell; the TOW is written
+// from the integer ns time tag (exact, trailing zeros trimmed to 3 decimals);
+// fixed decimals: lat/lon 10 (≈ 11 µm), height 4, velocity 4, angles 7, gyro
+// (°/s) and accel (m/s²) 9. Heading is written in [0, 360).
+#include <array>
+#include <cstdint>
+#include <iosfwd>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "navcal/core/imu_sample.hpp"
+#include "navcal/core/nav_epoch.hpp"
+#include "navcal/drivers/formats/parse_result.hpp"
+
+namespace navcal::drivers::formats {
+
+inline constexpr std::string_view kNavCsvHeader =
+    "gps_week,gps_tow_s,lat_deg,lon_deg,height_m,ve_mps,vn_mps,vu_mps,heading_deg,pitch_deg,roll_deg";
+inline constexpr std::string_view kImuCsvHeader =
+    "gps_week,gps_tow_s,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2";
+
+enum class CsvKind : std::uint8_t { Unknown, Nav, Imu };
+
+struct CsvRow {
+  CsvKind kind = CsvKind::Unknown;  ///< Unknown: no row (comment, blank, header, or a fault)
+  core::NavEpoch nav;
+  core::ImuSample imu;
+  LineFault fault;
+};
+
+class NavcalCsvParser {
+ public:
+  /// One line (terminator optional). The first non-comment line is the header.
+  CsvRow parse_line(std::string_view line);
+  CsvKind kind() const { return kind_; }
+  /// True for a line that looks like this format's header row.
+  static bool looks_like_header(std::string_view line);
+
+  enum Column : std::uint8_t {
+    kWeek, kTow, kLat, kLon, kHeight, kVe, kVn, kVu, kHeading, kPitch, kRoll,
+    kGx, kGy, kGz, kAx, kAy, kAz, kTemp, kColumnCount, kSkip
+  };
+
+ private:
+  bool parse_header(std::string_view line);
+  static constexpr std::size_t kMaxColumns = 64;
+  bool header_seen_ = false, header_ok_ = false;
+  CsvKind kind_ = CsvKind::Unknown;
+  std::array<Column, kMaxColumns> columns_{};
+  std::size_t column_count_ = 0;
+};
+
+/// One row with its "\n", appended to `out` (no allocation when `out` has room).
+/// Throws std::invalid_argument for a time tag before the GPS epoch.
+void append_nav_csv_row(std::string& out, const core::NavEpoch& e);
+void append_imu_csv_row(std::string& out, const core::ImuSample& s);
+
+/// Header + rows.
+void write_nav_csv(std::ostream& os, std::span<const core::NavEpoch> epochs);
+void write_imu_csv(std::ostream& os, std::span<const core::ImuSample> samples);
+
+}  // namespace navcal::drivers::formats
