@@ -9,3 +9,4 @@ include(turntable.cmake OPTIONAL)
 include(terminal.cmake OPTIONAL)
 # Record formats (parsers and framers, no sockets).
 include(formats.cmake OPTIONAL)
+include(turntable_record.cmake OPTIONAL)

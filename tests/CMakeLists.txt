@@ -5,3 +5,7 @@ add_subdirectory(api)
 add_subdirectory(server)
 add_subdirectory(system)
 add_subdirectory(e2e)
+# Command-line tests (the real navcal binary on files).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/CMakeLists.txt)
+  add_subdirectory(cli)
+endif()

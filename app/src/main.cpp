@@ -1,4 +1,4 @@
-// navcal — the executable: subcommands serve, token, user, version.
+// navcal — the executable: subcommands serve, token, user, export, scenario, analyze, convert, version.
 #include <spdlog/spdlog.h>
 
 #include <csignal>
@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/db/database.hpp"
 #include "navcal/drivers/emulators/virtual_station.hpp"
@@ -26,12 +27,9 @@
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+using namespace navcal::cli;
 
 namespace {
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 constexpr const char* kUsage = R"(navcal — calibration service for GNSS/INS integrated navigation terminals
 
@@ -45,7 +43,73 @@ Usage:
       Create an API bearer token (printed once; stored hashed).
   navcal user add --data-dir DIR --username NAME --role operator|reviewer|admin
       Create a user with a random password (printed once; stored hashed).
+  navcal export record --data-dir DIR --job ID [--out FILE]
+      Write a job's raw turntable record (the layout of `navcal analyze imu`) to
+      FILE or standard output.
+  navcal scenario --scenario S.json --rate-hz 200 --out truth.csv
+                  [--imu imu.csv [--imu-errors E.json] [--seed N]] [--json]
+      Truth trajectory of a scenario (one row per epoch from the start; columns
+      gps_week, gps_tow_s, lat_deg, lon_deg, height_m, ve_mps, vn_mps, vu_mps,
+      heading_deg, pitch_deg, roll_deg) and optionally its synthetic IMU
+      (gps_week, gps_tow_s, gyro_x_dps … accel_z_mps2; mean rates over each interval).
+      S.json: {"start": {"gps_week", "gps_tow_s"},
+               "initial": {"lat_deg", "lon_deg", "height_m", "speed_mps",
+                           "roll_deg", "pitch_deg", "heading_deg"},
+               "segments": [{"type": "accelerate|roll|pitch|heading",
+                             "duration_s", "change", "turns"?}]}
+        change: m/s (accelerate) or degrees (750 = two turns + 30°); a pitch
+        reaching ±90° is refused.
+      E.json (every field optional, 0 when absent; "seed" optional, --seed wins):
+        {"seed": N,
+         "gyro":  {"scale_factor_ppm": [x,y,z], "bias_dph": [x,y,z],
+                   "misalignment_arcsec": {"yx","zx","xy","zy","xz","yz"},
+                   "arw_dpsh", "bias_white_dph", "scale_factor_white_ppm",
+                   "misalignment_white_arcsec", "bias_instability_dph",
+                   "bias_instability_tau_s", "rrw_dphsh"},
+         "accel": {"scale_factor_ppm": [x,y,z], "bias_mg": [x,y,z],
+                   "misalignment_arcsec": {…}, "vrw_mpsh" (m/s/√h), "bias_white_mg",
+                   "scale_factor_white_ppm", "misalignment_white_arcsec",
+                   "bias_instability_mg", "bias_instability_tau_s",
+                   "random_walk_mpssh" (m/s²/√h)}}
+        *_white_* are per-sample standard deviations (Table 1); misalignment
+        "yx" couples rotation / force along X into sensor Y.
+  navcal analyze imu --input R.csv --latitude DEG [--height M] [--gravity MPS2] [--json]
+      Turntable raw record (time_s, step, test, orientation, heading_deg, rate_dps,
+      gyro_{x,y,z}_dps, accel_{x,y,z}_mps2) → gyro.scale_factor.{x,y,z}
+      {K, K_error_ppm, nonlinearity_ppm, asymmetry_ppm, U_ppm, k}, gyro.bias_dph,
+      gyro.misalignment_arcsec, accel.bias_mps2, accel.scale_factor
+      {K, K_error_ppm, U_ppm, k}, accel.misalignment_arcsec ({value, U, k}), each
+      present when the record holds the steps it needs ("notes" says why not).
+  navcal analyze allan --input R.csv --column NAME [--step NAME] [--smoothing-s 10]
+                       [--spacing octave|decade|all] [--confidence 0.683] [--json]
+      Overlapping Allan deviation of one column (time from time_s or
+      gps_week + gps_tow_s): tau_s, adev, adev_low, adev_high (column unit),
+      angle_random_walk_dpsh, bias_instability_dph, rate_random_walk_dphsh,
+      bias_stability_dph {value, smoothing_s, U, k} (for *_dps / *_radps columns;
+      other columns: random_walk, bias_instability, rate_random_walk,
+      bias_stability in the column's unit).
+  navcal analyze nav --truth T.csv --terminal R1 [--terminal R2 …]
+                     [--format auto|gpfpd|inspvax|sbg|nmea|csv] [--sbg-week W] [--json]
+      Terminal vs truth: runs[] {epochs, rejected_lines, position, velocity,
+      attitude, time_offset_s}; precision {position_m, velocity_mps,
+      attitude_deg} with two or more terminals.
+  navcal analyze outage --truth T.csv --terminal R [--cut-tow S] [--at 60,600,3600]
+                        [--format …] [--json]
+      Hold after a GNSS cut (found from the inertial-only status when not given):
+      cut_tow_s, hold[] {after_s, error_3d_m, horizontal_m, vertical_m, rms_3d_m, max_3d_m}.
+  navcal analyze road --reference REF --terminal DUT [--lever-arm X,Y,Z]
+                      [--format …] [--reference-format …] [--json]
+      Road test in the station-centred ENU frame: formulas (3) and (6), the run
+      fields of `nav`, and a warning under 1200 aligned points. The lever arm [m]
+      is the terminal's output point relative to the reference's, in the
+      reference's body axes (forward, left, up).
+  navcal convert --from auto|gpfpd|inspvax|sbg|nmea|csv --to csv IN OUT [--imu-out FILE]
+      Any supported record → navcal CSV, one row per epoch; damaged lines give no
+      row and are counted on stderr.
   navcal version
+
+Exit status: 0 success, 2 bad usage or bad input (the message names the file,
+line and field), 1 anything else.
 )";
 
 // Default error model of the virtual terminal: a tactical-grade gyro triad.
@@ -59,46 +123,6 @@ constexpr const char* kDefaultVirtualTerminal = R"({
     "arw_dpsh": 0.05
   }
 })";
-
-/// --name value pairs after the subcommand words; flags without a value map to "".
-std::map<std::string, std::string> parse_flags(int argc, char** argv, int first,
-                                               const std::vector<std::string>& with_value,
-                                               const std::vector<std::string>& without_value) {
-  std::map<std::string, std::string> out;
-  for (int i = first; i < argc; ++i) {
-    std::string a = argv[i];
-    std::string value;
-    bool inline_value = false;
-    if (auto eq = a.find('='); a.rfind("--", 0) == 0 && eq != std::string::npos) {
-      value = a.substr(eq + 1);
-      a = a.substr(0, eq);
-      inline_value = true;
-    }
-    if (std::find(with_value.begin(), with_value.end(), a) != with_value.end()) {
-      if (!inline_value) {
-        if (i + 1 >= argc) throw UsageError(a + " needs a value");
-        value = argv[++i];
-      }
-      out[a] = value;
-    } else if (std::find(without_value.begin(), without_value.end(), a) != without_value.end() && !inline_value) {
-      out[a] = "";
-    } else {
-      throw UsageError("unknown option '" + a + "'");
-    }
-  }
-  return out;
-}
-
-double parse_double(const std::string& flag, const std::string& v) {
-  try {
-    std::size_t used = 0;
-    double d = std::stod(v, &used);
-    if (used != v.size() || !std::isfinite(d)) throw std::invalid_argument(v);
-    return d;
-  } catch (const std::exception&) {
-    throw UsageError(flag + " needs a number, got '" + v + "'");
-  }
-}
 
 std::pair<std::string, int> parse_listen(const std::string& v) {
   auto colon = v.rfind(':');
@@ -114,21 +138,6 @@ std::pair<std::string, int> parse_listen(const std::string& v) {
   }
   if (port < 0 || port > 65535) throw UsageError("--listen port must be 0…65535, got '" + v.substr(colon + 1) + "'");
   return {host, port};
-}
-
-std::shared_ptr<navcal::db::Database> open_db(const fs::path& data_dir) {
-  std::error_code ec;
-  fs::create_directories(data_dir, ec);
-  if (ec) throw std::runtime_error("cannot create the data directory " + data_dir.string() + ": " + ec.message());
-  return navcal::db::Database::open((data_dir / "navcal.db").string());
-}
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UsageError("cannot read " + path);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 int cmd_serve(int argc, char** argv) {
@@ -236,6 +245,10 @@ int main(int argc, char** argv) {
     if (cmd == "serve") return cmd_serve(argc, argv);
     if (cmd == "token") return cmd_token(argc, argv);
     if (cmd == "user") return cmd_user(argc, argv);
+    if (cmd == "export") return navcal::cli::cmd_export(argc, argv);
+    if (cmd == "scenario") return navcal::cli::cmd_scenario(argc, argv);
+    if (cmd == "analyze") return navcal::cli::cmd_analyze(argc, argv);
+    if (cmd == "convert") return navcal::cli::cmd_convert(argc, argv);
     if (cmd == "version" || cmd == "--version") {
       std::cout << "navcal " << navcal::server::version() << std::endl;
       return 0;
@@ -248,6 +261,9 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const UsageError& e) {
     std::cerr << "navcal: " << e.what() << "\n(see navcal help)" << std::endl;
+    return 2;
+  } catch (const InputError& e) {
+    std::cerr << "navcal: " << e.what() << std::endl;
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "navcal: " << e.what() << std::endl;

@@ -1,0 +1,720 @@
+// navcal analyze imu|allan|nav|outage|road: the estimators of navcal::core run
+// on files, so a lab can re-analyse a record and check the service against
+// independent tools. JSON keeps full precision in the contract's units; the
+// table view rounds each value to its uncertainty (JJF 1059.1).
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli.hpp"
+#include "cli_output.hpp"
+#include "navcal/core/allan.hpp"
+#include "navcal/core/record_compare.hpp"
+#include "navcal/core/turntable_analysis.hpp"
+#include "navcal/core/units.hpp"
+#include "navcal/drivers/formats/turntable_record.hpp"
+
+namespace navcal::cli {
+
+namespace {
+
+using nlohmann::json;
+constexpr const char* kAxes[3] = {"x", "y", "z"};
+struct MisName { const char* name; int i, j; };
+constexpr MisName kMis[6] = {{"yx", 1, 0}, {"zx", 2, 0}, {"xy", 0, 1}, {"zy", 2, 1}, {"xz", 0, 2}, {"yz", 1, 2}};
+
+json budget_u(const core::UncertaintyBudget& b, double scale) {
+  if (b.components().empty()) return {{"U", nullptr}, {"k", nullptr}};
+  return {{"U", num(b.expanded_uncertainty() * scale)}, {"k", num(b.coverage_factor())}};
+}
+
+json estimate_json(const core::Estimate& e, double scale) {
+  return value_u_k(e.value * scale, e.budget.components().empty() ? NAN : e.expanded_uncertainty() * scale,
+                   e.budget.components().empty() ? NAN : e.budget.coverage_factor());
+}
+
+std::string estimate_text(const core::Estimate& e, double scale) {
+  return with_uncertainty(e.value * scale, e.expanded_uncertainty() * scale, e.budget.coverage_factor());
+}
+
+// ─────────────────────────────── analyze imu ───────────────────────────────
+
+json accel_json(const core::AccelCalibration& a, const char* method) {
+  json j;
+  j["method"] = method;
+  j["positions"] = a.positions;
+  j["g_mps2"] = a.g_mps2;
+  for (int i = 0; i < 3; ++i) {
+    j["bias_mps2"][kAxes[i]] = estimate_json(a.bias_mps2[i], 1.0);
+    const core::Estimate& K = a.scale_factor[i];
+    json k = {{"K", num(K.value)}, {"K_error_ppm", num((K.value - 1.0) * 1e6)}};
+    const json u = budget_u(K.budget, 1e6);
+    k["U_ppm"] = u["U"];
+    k["k"] = u["k"];
+    j["scale_factor"][kAxes[i]] = k;
+  }
+  for (const auto& m : kMis) j["misalignment_arcsec"][m.name] = estimate_json(a.misalignment.at(m.i, m.j), core::rad_to_arcsec(1.0));
+  return j;
+}
+
+void accel_table(Table& t, const core::AccelCalibration& a, const std::string& label) {
+  for (int i = 0; i < 3; ++i) t.row({"accel bias " + std::string(kAxes[i]) + label, estimate_text(a.bias_mps2[i], 1.0), "m/s²"});
+  for (int i = 0; i < 3; ++i) {
+    const core::Estimate& K = a.scale_factor[i];
+    t.row({"accel scale factor error " + std::string(kAxes[i]) + label,
+           with_uncertainty((K.value - 1.0) * 1e6, K.expanded_uncertainty() * 1e6, K.budget.coverage_factor()), "ppm"});
+  }
+  for (const auto& m : kMis)
+    t.row({"accel misalignment " + std::string(m.name) + label, estimate_text(a.misalignment.at(m.i, m.j), core::rad_to_arcsec(1.0)), "″"});
+}
+
+int analyze_imu(int argc, char** argv) {
+  auto f = parse_flags(argc, argv, 3, {"--input", "--latitude", "--height", "--gravity"}, {"--json"});
+  if (!f.count("--input")) throw UsageError("analyze imu needs --input R.csv");
+  if (!f.count("--latitude")) throw UsageError("analyze imu needs --latitude DEG (the lab's geodetic latitude)");
+  const double lat_deg = parse_double("--latitude", f["--latitude"]);
+  if (!(std::abs(lat_deg) <= 90.0)) throw UsageError("--latitude must be within ±90°");
+  core::Site site{core::deg_to_rad(lat_deg), f.count("--height") ? parse_double("--height", f["--height"]) : 0.0, std::nullopt};
+  if (f.count("--gravity")) site.gravity_mps2 = parse_double("--gravity", f["--gravity"]);
+
+  const std::string path = f["--input"];
+  std::vector<core::TurntableRow> rows;
+  {
+    const std::string text = read_file(path);
+    Progress progress("reading " + path, text.size(), 64u << 20);
+    drivers::formats::TurntableRecordReadOptions opt;
+    opt.progress = [&](std::size_t done, std::size_t) { progress.update(done); };
+    try {
+      rows = drivers::formats::parse_turntable_record(text, path, opt);
+    } catch (const drivers::formats::TurntableRecordError& e) {
+      throw InputError(e.what());
+    }
+    progress.finish();
+  }
+  if (rows.empty()) throw InputError(path + ": the record has a header but no rows");
+
+  core::TurntableAnalysis a;
+  try {
+    a = core::analyze_turntable(rows, site);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(path + ": " + e.what());
+  }
+
+  json j;
+  j["input"] = path;
+  j["rows"] = rows.size();
+  j["site"] = {{"latitude_deg", lat_deg}, {"height_m", site.height_m}, {"gravity_mps2", a.gravity.g_mps2},
+               {"gravity_measured", a.gravity.measured}};
+  json gyro = json::object(), accel = json::object();
+  for (int i = 0; i < 3; ++i) {
+    if (!a.gyro_scale_factor[i]) continue;
+    const core::ScaleFactorResult& r = *a.gyro_scale_factor[i];
+    json s = {{"K", r.K}, {"K_error_ppm", r.K_error_ppm}, {"nonlinearity_ppm", num(r.nonlinearity_ppm)},
+              {"asymmetry_ppm", num(r.asymmetry_ppm)}};
+    const json u = budget_u(r.K_budget, 1e6);
+    s["U_ppm"] = u["U"];
+    s["k"] = u["k"];
+    s["nonlinearity_U_ppm"] = budget_u(r.nonlinearity_budget, 1.0)["U"];
+    s["asymmetry_U_ppm"] = std::isfinite(r.asymmetry_ppm) ? budget_u(r.asymmetry_budget, 1.0)["U"] : json(nullptr);
+    s["intercept_dph"] = core::radps_to_dph(r.bias_radps);
+    s["points"] = r.residuals_radps.size();
+    gyro["scale_factor"][kAxes[i]] = s;
+  }
+  if (a.gyro_bias)
+    for (int i = 0; i < 3; ++i) gyro["bias_dph"][kAxes[i]] = estimate_json(a.gyro_bias->bias_radps[i], core::radps_to_dph(1.0));
+  if (a.gyro_misalignment)
+    for (const auto& m : kMis) gyro["misalignment_arcsec"][m.name] = estimate_json(a.gyro_misalignment->at(m.i, m.j), core::rad_to_arcsec(1.0));
+  // The six-position formulas are the specification's; the 12-parameter fit is
+  // reported as well, and stands alone when the record lacks one of the six directions.
+  if (a.accel_six_position) {
+    accel = accel_json(*a.accel_six_position, "six_position");
+    if (a.accel_fit) accel["twelve_parameter_fit"] = accel_json(*a.accel_fit, "twelve_parameter_fit");
+  } else if (a.accel_fit) {
+    accel = accel_json(*a.accel_fit, "twelve_parameter_fit");
+  }
+  j["gyro"] = gyro;
+  j["accel"] = accel;
+  json steps = json::array();
+  for (const auto& s : a.steps)
+    steps.push_back({{"step", s.step}, {"test", std::string(core::to_string(s.test))},
+                     {"orientation", std::string(core::to_string(s.orientation))}, {"rows", s.rows},
+                     {"samples_used", s.samples_used}, {"turns", s.turns},
+                     {"heading_deg", core::rad_to_deg(s.heading_rad)}, {"mean_rate_dps", core::radps_to_dps(s.mean_rate_radps)}});
+  j["steps"] = steps;
+  j["notes"] = a.notes;
+  // What is absent and which steps it needs (turntable_analysis.hpp's presence rules).
+  json absent = json::object();
+  for (int i = 0; i < 3; ++i)
+    if (!a.gyro_scale_factor[i])
+      absent[std::string("gyro.scale_factor.") + kAxes[i]] = std::string("needs rate steps with ") + kAxes[i] + " vertical at ≥ 3 distinct rates";
+  if (!a.gyro_bias) absent["gyro.bias_dph"] = "needs four_position steps";
+  if (!a.gyro_misalignment) absent["gyro.misalignment_arcsec"] = "needs rate steps at ≥ 2 distinct rates for every axis";
+  if (!a.accel_six_position && !a.accel_fit) absent["accel"] = "needs six_position steps";
+  else if (!a.accel_six_position) absent["accel.six_position"] = "needs six_position steps with each of ±x, ±y, ±z up (the 12-parameter fit is reported)";
+  j["absent"] = absent;
+
+  if (f.count("--json")) {
+    std::cout << j.dump(2) << std::endl;
+    return 0;
+  }
+  std::cout << path << ": " << rows.size() << " rows, " << a.steps.size() << " steps; latitude " << plain(lat_deg)
+            << "°, g = " << plain(a.gravity.g_mps2, 8) << " m/s² (" << (a.gravity.measured ? "measured" : "WGS-84 normal gravity")
+            << ")\n\n";
+  Table t({"quantity", "value ± U (k)", "unit"});
+  for (int i = 0; i < 3; ++i) {
+    if (!a.gyro_scale_factor[i]) continue;
+    const auto& r = *a.gyro_scale_factor[i];
+    const std::string ax = kAxes[i];
+    t.row({"gyro K " + ax, with_uncertainty(r.K, r.K_budget.expanded_uncertainty(), r.K_budget.coverage_factor()), "1"});
+    t.row({"gyro scale factor error " + ax,
+           with_uncertainty(r.K_error_ppm, r.K_budget.expanded_uncertainty() * 1e6, r.K_budget.coverage_factor()), "ppm"});
+    t.row({"gyro nonlinearity " + ax,
+           with_uncertainty(r.nonlinearity_ppm, r.nonlinearity_budget.expanded_uncertainty(), r.nonlinearity_budget.coverage_factor()), "ppm"});
+    if (std::isfinite(r.asymmetry_ppm))
+      t.row({"gyro asymmetry " + ax,
+             with_uncertainty(r.asymmetry_ppm, r.asymmetry_budget.expanded_uncertainty(), r.asymmetry_budget.coverage_factor()), "ppm"});
+  }
+  if (a.gyro_bias)
+    for (int i = 0; i < 3; ++i)
+      t.row({"gyro bias " + std::string(kAxes[i]), estimate_text(a.gyro_bias->bias_radps[i], core::radps_to_dph(1.0)), "°/h"});
+  if (a.gyro_misalignment)
+    for (const auto& m : kMis)
+      t.row({"gyro misalignment " + std::string(m.name), estimate_text(a.gyro_misalignment->at(m.i, m.j), core::rad_to_arcsec(1.0)), "″"});
+  if (a.accel_six_position) accel_table(t, *a.accel_six_position, "");
+  else if (a.accel_fit) accel_table(t, *a.accel_fit, " (12-parameter fit)");
+  if (t.empty()) std::cout << "No result: the record holds none of the steps the analyses need.\n";
+  else std::cout << t.str();
+  for (const auto& n : a.notes) std::cout << "note: " << n << '\n';
+  for (const auto& [item, why] : absent.items()) std::cout << "absent: " << item << " (" << why.get<std::string>() << ")\n";
+  return 0;
+}
+
+// ─────────────────────────────── analyze allan ───────────────────────────────
+
+/// One numeric column of a CSV record with its time tags.
+struct Series {
+  std::vector<double> value;
+  double first_t = 0, last_t = 0;
+  double sample_interval_s = 0;
+  std::size_t first_line = 0;
+};
+
+std::optional<double> cell_number(std::string_view c) {
+  while (!c.empty() && (c.front() == ' ' || c.front() == '\t')) c.remove_prefix(1);
+  while (!c.empty() && (c.back() == ' ' || c.back() == '\t' || c.back() == '\r')) c.remove_suffix(1);
+  if (!c.empty() && c.front() == '+') c.remove_prefix(1);
+  double v = 0;
+  const auto [p, ec] = std::from_chars(c.data(), c.data() + c.size(), v, std::chars_format::general);
+  if (c.empty() || ec != std::errc() || p != c.data() + c.size() || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+Series read_column(const std::string& path, const std::string& column, const std::optional<std::string>& step_filter) {
+  const std::string text = read_file(path);
+  std::string_view s = text;
+  if (s.substr(0, 3) == "\xEF\xBB\xBF") s.remove_prefix(3);
+  Progress progress("reading " + path, s.size(), 64u << 20);
+  Series out;
+  out.value.reserve(static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')) + 1);
+  std::vector<double> times;
+  times.reserve(out.value.capacity());
+  std::vector<std::size_t> lines;
+  std::size_t pos = 0, line_no = 0;
+  bool header = false;
+  long c_val = -1, c_time = -1, c_week = -1, c_tow = -1, c_step = -1;
+  std::size_t ncells = 0;
+  std::vector<std::string_view> cells;
+  std::set<std::string> steps_seen;
+  std::string time_name;
+  std::optional<double> first_week;
+  while (pos < s.size()) {
+    std::size_t end = s.find('\n', pos);
+    if (end == std::string_view::npos) end = s.size();
+    std::string_view line = s.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    if ((line_no & 0xFFFF) == 0) progress.update(pos);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line.find_first_not_of(" \t") == std::string_view::npos || line.front() == '#') continue;
+    cells.clear();
+    for (std::size_t b = 0;;) {
+      const std::size_t c = line.find(',', b);
+      cells.push_back(line.substr(b, c == std::string_view::npos ? std::string_view::npos : c - b));
+      if (c == std::string_view::npos) break;
+      b = c + 1;
+    }
+    if (!header) {
+      for (std::size_t i = 0; i < cells.size(); ++i) {
+        std::string_view n = cells[i];
+        while (!n.empty() && n.front() == ' ') n.remove_prefix(1);
+        while (!n.empty() && n.back() == ' ') n.remove_suffix(1);
+        const long li = static_cast<long>(i);
+        if (n == column) c_val = li;
+        if (n == "time_s") c_time = li;
+        if (n == "gps_week") c_week = li;
+        if (n == "gps_tow_s") c_tow = li;
+        if (n == "step") c_step = li;
+      }
+      if (c_val < 0) throw InputError(path + ": line " + std::to_string(line_no) + ": the header has no column '" + column + "'");
+      if (c_time < 0 && (c_week < 0 || c_tow < 0))
+        throw InputError(path + ": line " + std::to_string(line_no) + ": the header has no time column (time_s, or gps_week and gps_tow_s)");
+      time_name = c_time >= 0 ? "time_s" : "gps_tow_s";
+      if (step_filter && c_step < 0)
+        throw InputError(path + ": --step " + *step_filter + " given, but the header has no step column");
+      ncells = cells.size();
+      header = true;
+      continue;
+    }
+    if (cells.size() != ncells)
+      throw InputError(path + ": line " + std::to_string(line_no) + ": " + std::to_string(cells.size()) + " cells, the header has " + std::to_string(ncells));
+    if (c_step >= 0) {
+      std::string_view st = cells[static_cast<std::size_t>(c_step)];
+      if (step_filter && st != *step_filter) continue;
+      if (!step_filter && (steps_seen.empty() || !steps_seen.count(std::string(st)))) steps_seen.emplace(st);
+    }
+    auto number = [&](long c, const std::string& name) {
+      const auto v = cell_number(cells[static_cast<std::size_t>(c)]);
+      if (!v)
+        throw InputError(path + ": line " + std::to_string(line_no) + ", column " + name + ": '" +
+                         std::string(cells[static_cast<std::size_t>(c)]) + "' is not a finite number");
+      return *v;
+    };
+    // Weeks relative to the first row's, so a double keeps sub-µs resolution.
+    double t = 0;
+    if (c_time >= 0) {
+      t = number(c_time, "time_s");
+    } else {
+      const double week = number(c_week, "gps_week");
+      if (!first_week) first_week = week;
+      t = (week - *first_week) * 604800.0 + number(c_tow, "gps_tow_s");
+    }
+    const double v = number(c_val, column);
+    if (!times.empty() && !(t > times.back()))
+      throw InputError(path + ": line " + std::to_string(line_no) + ", column " + time_name +
+                       ": time does not increase (unsorted or duplicated samples)");
+    times.push_back(t);
+    lines.push_back(line_no);
+    out.value.push_back(v);
+  }
+  progress.finish();
+  if (!header) throw InputError(path + ": no header line (an empty file?)");
+  if (step_filter && out.value.empty()) throw InputError(path + ": no rows of step '" + *step_filter + "'");
+  if (steps_seen.size() > 1) {
+    std::string list;
+    for (const auto& st : steps_seen) list += (list.empty() ? "" : ", ") + st;
+    throw InputError(path + ": the record holds several steps (" + list + "); choose one with --step NAME");
+  }
+  if (out.value.size() < 3) throw InputError(path + ": fewer than 3 samples of '" + column + "'");
+  out.first_t = times.front();
+  out.last_t = times.back();
+  out.sample_interval_s = (out.last_t - out.first_t) / static_cast<double>(times.size() - 1);
+  for (std::size_t i = 1; i < times.size(); ++i) {
+    const double d = times[i] - times[i - 1];
+    if (std::abs(d - out.sample_interval_s) > 0.5 * out.sample_interval_s)
+      throw InputError(path + ": line " + std::to_string(lines[i]) + ", column " + time_name + ": interval " + plain(d) +
+                       " s against a mean of " + plain(out.sample_interval_s) +
+                       " s — a gap or lost samples; an Allan deviation needs an evenly sampled record");
+  }
+  out.first_line = lines.front();
+  return out;
+}
+
+int analyze_allan(int argc, char** argv) {
+  auto f = parse_flags(argc, argv, 3, {"--input", "--column", "--smoothing-s", "--step", "--spacing", "--confidence"}, {"--json"});
+  if (!f.count("--input")) throw UsageError("analyze allan needs --input R.csv");
+  if (!f.count("--column")) throw UsageError("analyze allan needs --column NAME (e.g. gyro_z_dps)");
+  const double smoothing_s = f.count("--smoothing-s") ? parse_double("--smoothing-s", f["--smoothing-s"]) : 10.0;
+  if (!(smoothing_s > 0)) throw UsageError("--smoothing-s must be > 0");
+  core::AllanOptions opt;
+  if (f.count("--spacing")) {
+    const std::string sp = f["--spacing"];
+    if (sp == "octave") opt.spacing = core::AllanTauSpacing::Octave;
+    else if (sp == "decade") opt.spacing = core::AllanTauSpacing::Decade;
+    else if (sp == "all") opt.spacing = core::AllanTauSpacing::All;
+    else throw UsageError("--spacing must be octave, decade or all");
+  }
+  if (f.count("--confidence")) {
+    opt.confidence = parse_double("--confidence", f["--confidence"]);
+    if (!(opt.confidence > 0 && opt.confidence < 1)) throw UsageError("--confidence must be within (0, 1), e.g. 0.683 or 0.95");
+  }
+  const std::string column = f["--column"];
+  const std::string path = f["--input"];
+  const std::optional<std::string> step = f.count("--step") ? std::optional<std::string>(f["--step"]) : std::nullopt;
+
+  // Unit of the column from its name; gyro rate columns get the contract's °/h terms.
+  const auto ends = [&](const char* suffix) {
+    const std::string sfx = suffix;
+    return column.size() >= sfx.size() && column.compare(column.size() - sfx.size(), sfx.size(), sfx) == 0;
+  };
+  const bool dps = ends("_dps"), radps = ends("_radps");
+  const bool gyro = dps || radps;
+  const double to_si = dps ? core::dps_to_radps(1.0) : 1.0;  // column unit → core's unit
+  std::string unit = dps ? "°/s" : radps ? "rad/s" : ends("_mps2") ? "m/s²" : "column unit";
+
+  Series s = read_column(path, column, step);
+  for (double& v : s.value) v *= to_si;
+  core::AllanResult ar;
+  core::BiasStability bs;
+  try {
+    ar = core::allan_deviation(s.value, s.sample_interval_s, opt);
+    core::BiasStabilityOptions bo;
+    bo.smoothing_s = smoothing_s;
+    bs = core::bias_stability(s.value, s.sample_interval_s, bo);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(path + ", column " + column + ": " + e.what());
+  }
+
+  json j;
+  j["input"] = path;
+  j["column"] = column;
+  j["unit"] = unit;
+  j["samples"] = s.value.size();
+  j["sample_interval_s"] = s.sample_interval_s;
+  j["confidence"] = ar.confidence;
+  json tau = json::array(), adev = json::array(), lo = json::array(), hi = json::array();
+  for (const auto& p : ar.points) {
+    tau.push_back(p.tau_s);
+    adev.push_back(p.adev / to_si);
+    lo.push_back(p.adev_low / to_si);
+    hi.push_back(p.adev_high / to_si);
+  }
+  j["tau_s"] = tau;
+  j["adev"] = adev;
+  j["adev_low"] = lo;
+  j["adev_high"] = hi;
+  auto term = [](const core::AllanNoiseTerm& t, double scale) { return t.found ? num(t.value * scale) : json(nullptr); };
+  if (gyro) {
+    j["angle_random_walk_dpsh"] = term(ar.angle_random_walk, core::radpssqrt_to_dpsh(1.0));
+    j["bias_instability_dph"] = term(ar.bias_instability, core::radps_to_dph(1.0));
+    j["rate_random_walk_dphsh"] = term(ar.rate_random_walk, core::radps_to_dph(1.0) * 60.0);
+    if (!ar.bias_instability.found)
+      j["bias_instability_upper_bound_dph"] = num(ar.bias_instability.value * core::radps_to_dph(1.0));
+    j["bias_stability_dph"] = {{"value", bs.value * core::radps_to_dph(1.0)}, {"smoothing_s", bs.smoothing_s},
+                               {"U", num(bs.U * core::radps_to_dph(1.0))}, {"k", num(bs.k)}, {"blocks", bs.blocks}};
+    j["bias_dph"] = bs.mean * core::radps_to_dph(1.0);
+  } else {
+    // Other channels (accelerometers): the same terms in the column's unit.
+    j["random_walk"] = term(ar.angle_random_walk, 1.0);            // [unit·√s]
+    j["bias_instability"] = term(ar.bias_instability, 1.0);        // [unit]
+    j["rate_random_walk"] = term(ar.rate_random_walk, 1.0);        // [unit/√s]
+    j["bias_stability"] = {{"value", bs.value}, {"smoothing_s", bs.smoothing_s}, {"U", num(bs.U)}, {"k", num(bs.k)}, {"blocks", bs.blocks}};
+  }
+  if (f.count("--json")) {
+    std::cout << j.dump(2) << std::endl;
+    return 0;
+  }
+  std::cout << path << ", column " << column << ": " << s.value.size() << " samples every " << plain(s.sample_interval_s)
+            << " s (" << plain(s.sample_interval_s * static_cast<double>(s.value.size())) << " s)\n\n";
+  Table curve({"tau [s]", "adev [" + unit + "]", "low", "high"});
+  for (const auto& p : ar.points)
+    curve.row({plain(p.tau_s), plain(p.adev / to_si, 5), plain(p.adev_low / to_si, 4), plain(p.adev_high / to_si, 4)});
+  std::cout << curve.str() << '\n';
+  Table t({"quantity", "value", "unit"});
+  auto row_term = [&](const char* name, const core::AllanNoiseTerm& tr, double scale, const std::string& u) {
+    t.row({name, tr.found ? plain(tr.value * scale, 4) + " (" + plain(tr.low * scale, 3) + " … " + plain(tr.high * scale, 3) + ")"
+                          : "— (no region of the required slope)", u});
+  };
+  if (gyro) {
+    row_term("angle random walk", ar.angle_random_walk, core::radpssqrt_to_dpsh(1.0), "°/√h");
+    row_term("bias instability", ar.bias_instability, core::radps_to_dph(1.0), "°/h");
+    row_term("rate random walk", ar.rate_random_walk, core::radps_to_dph(1.0) * 60.0, "°/h/√h");
+    t.row({"bias stability (" + plain(bs.smoothing_s) + " s)",
+           with_uncertainty(bs.value * core::radps_to_dph(1.0), bs.U * core::radps_to_dph(1.0), bs.k), "°/h"});
+  } else {
+    row_term("random walk", ar.angle_random_walk, 1.0, unit + "·√s");
+    row_term("bias instability", ar.bias_instability, 1.0, unit);
+    row_term("rate random walk", ar.rate_random_walk, 1.0, unit + "/√s");
+    t.row({"bias stability (" + plain(bs.smoothing_s) + " s)", with_uncertainty(bs.value, bs.U, bs.k), unit});
+  }
+  std::cout << t.str();
+  return 0;
+}
+
+// ─────────────────────────────── analyze nav / outage / road ───────────────────────────────
+
+struct NavFile {
+  std::string path;
+  drivers::formats::ParsedRecord record;
+};
+
+NavFile read_nav(const std::string& path, drivers::formats::Format format, const drivers::formats::ReadOptions& opt) {
+  NavFile f{path, read_record_file(path, format, opt)};
+  if (f.record.nav.empty())
+    throw InputError(path + ": no navigation epochs (" + std::string(drivers::formats::to_string(f.record.format)) +
+                     " record with " + std::to_string(f.record.imu.size()) + " IMU samples, " +
+                     std::to_string(f.record.stats.rejected_total()) + " rejected lines)");
+  if (f.record.stats.rejected_total() > 0) {
+    std::cerr << "navcal: " << path << ": " << f.record.stats.rejected_total() << " damaged lines rejected";
+    if (!f.record.diagnostics.empty()) std::cerr << " (first: " << f.record.diagnostics.front().text() << ")";
+    std::cerr << std::endl;
+  }
+  return f;
+}
+
+json stats_json(const core::AxisStats& s, double scale) {
+  return {{"mean", s.mean * scale}, {"std", s.std * scale}, {"rms", s.rms * scale}};
+}
+
+json run_json(const core::NavRunResult& r, const NavFile& f) {
+  json j;
+  j["terminal"] = f.path;
+  j["format"] = std::string(drivers::formats::to_string(f.record.format));
+  j["epochs"] = r.epochs;
+  j["rejected_lines"] = f.record.stats.rejected_total();
+  j["dropped"] = {{"outside_reference", r.dropped_outside}, {"reference_gap", r.dropped_gap}, {"no_solution", r.dropped_no_solution}};
+  const auto a = core::week_tow_from_gps_time(r.first_t), b = core::week_tow_from_gps_time(r.last_t);
+  j["span"] = {{"first_gps_week", a.week}, {"first_tow_s", a.tow_s}, {"last_gps_week", b.week}, {"last_tow_s", b.tow_s}};
+  if (r.has_position) {
+    const auto& p = r.position;
+    j["position"] = {{"deviation_m", p.deviation_m}, {"horizontal_rms_m", p.horizontal_rms_m}, {"vertical_rms_m", p.vertical_rms_m},
+                     {"horizontal_std_m", p.horizontal_std_m}, {"vertical_std_m", p.vertical_std_m},
+                     {"cep50_m", p.cep50_m}, {"r95_m", p.r95_m},
+                     {"east", stats_json(p.east, 1)}, {"north", stats_json(p.north, 1)}, {"up", stats_json(p.up, 1)}};
+  }
+  if (r.has_velocity) {
+    const auto& v = r.velocity;
+    j["velocity"] = {{"deviation_mps", v.deviation_mps}, {"deviation_literal", v.deviation_literal},
+                     {"deviation_literal_flagged", v.literal_flagged},
+                     {"east", stats_json(v.east, 1)}, {"north", stats_json(v.north, 1)}, {"up", stats_json(v.up, 1)}};
+  }
+  if (r.has_attitude) {
+    const auto& t = r.attitude;
+    const double d = core::rad_to_deg(1.0);
+    j["attitude"] = {{"deviation_deg", t.deviation_rad * d}, {"heading", stats_json(t.heading, d)},
+                     {"pitch", stats_json(t.pitch, d)}, {"roll", stats_json(t.roll, d)}};
+  }
+  j["time_offset_s"] = r.time_offset.observable ? num(r.time_offset.offset_s) : json(nullptr);
+  if (r.time_offset.observable) j["time_offset_u_s"] = num(r.time_offset.u_s);
+  j["reference_speed_mean_mps"] = r.reference_speed_mean_mps;
+  return j;
+}
+
+void run_table(std::ostream& os, const core::NavRunResult& r, const NavFile& f) {
+  os << f.path << " (" << drivers::formats::to_string(f.record.format) << "): " << r.epochs << " epochs aligned, "
+     << f.record.stats.rejected_total() << " rejected lines";
+  if (r.dropped_outside + r.dropped_gap + r.dropped_no_solution > 0)
+    os << ", dropped " << r.dropped_outside << " outside / " << r.dropped_gap << " in gaps / " << r.dropped_no_solution << " without solution";
+  os << '\n';
+  Table t({"quantity", "total", "east|heading", "north|pitch", "up|roll", "unit"});
+  auto axis = [](const core::AxisStats& s, double k) { return plain(s.mean * k, 4) + " ± " + plain(s.std * k, 3); };
+  if (r.has_position) {
+    const auto& p = r.position;
+    t.row({"position deviation", plain(p.deviation_m, 5), axis(p.east, 1), axis(p.north, 1), axis(p.up, 1), "m"});
+    t.row({"horizontal / vertical RMS", plain(p.horizontal_rms_m, 5) + " / " + plain(p.vertical_rms_m, 5), "", "", "", "m"});
+    t.row({"CEP50 / R95", plain(p.cep50_m, 5) + " / " + plain(p.r95_m, 5), "", "", "", "m"});
+  }
+  if (r.has_velocity) {
+    const auto& v = r.velocity;
+    t.row({"velocity deviation", plain(v.deviation_mps, 5), axis(v.east, 1), axis(v.north, 1), axis(v.up, 1), "m/s"});
+  }
+  if (r.has_attitude) {
+    const double d = core::rad_to_deg(1.0);
+    const auto& a = r.attitude;
+    t.row({"attitude deviation", plain(a.deviation_rad * d, 5), axis(a.heading, d), axis(a.pitch, d), axis(a.roll, d), "°"});
+  }
+  t.row({"time offset", r.time_offset.observable ? plain(r.time_offset.offset_s, 4) + " ± " + plain(r.time_offset.u_s, 2) : "not observable",
+         "", "", "", "s"});
+  os << t.str() << "(per axis: mean ± std of terminal − reference)\n";
+}
+
+drivers::formats::ReadOptions read_options(Flags& f) {
+  drivers::formats::ReadOptions o;
+  if (f.count("--sbg-week")) {
+    const double w = parse_double("--sbg-week", f["--sbg-week"]);
+    if (!(w >= 0 && w <= 9999 && w == std::floor(w))) throw UsageError("--sbg-week must be a GPS week 0…9999");
+    o.sbg_gps_week = static_cast<long>(w);
+  }
+  if (f.count("--leap-seconds")) o.leap_seconds = static_cast<int>(parse_double("--leap-seconds", f["--leap-seconds"]));
+  return o;
+}
+
+int analyze_nav(int argc, char** argv) {
+  auto f = parse_flags(argc, argv, 3, {"--truth", "--terminal", "--format", "--sbg-week", "--leap-seconds"}, {"--json"});
+  if (!f.count("--truth")) throw UsageError("analyze nav needs --truth T.csv");
+  const std::vector<std::string> terminals = repeated_flag(argc, argv, 3, "--terminal");
+  if (terminals.empty()) throw UsageError("analyze nav needs at least one --terminal FILE");
+  const auto format = f.count("--format") ? parse_format_flag("--format", f["--format"]) : drivers::formats::Format::Auto;
+  const auto opt = read_options(f);
+  const NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
+
+  std::vector<core::NavRunResult> runs;
+  std::vector<NavFile> files;
+  json jruns = json::array();
+  for (const auto& path : terminals) {
+    NavFile t = read_nav(path, format, opt);
+    try {
+      runs.push_back(core::compare_run(t.record.nav, truth.record.nav));
+    } catch (const std::invalid_argument& e) {
+      throw InputError(path + " against " + truth.path + ": " + e.what());
+    }
+    jruns.push_back(run_json(runs.back(), t));
+    files.push_back(std::move(t));
+  }
+  json j;
+  j["truth"] = truth.path;
+  j["runs"] = jruns;
+  std::optional<core::NavPrecision> prec;
+  if (runs.size() >= 2) {
+    prec = core::precision_across_runs(runs);
+    json p = {{"runs", prec->runs}};
+    if (prec->has_position)
+      p["position_m"] = prec->position_m, p["horizontal_m"] = prec->horizontal_m, p["vertical_m"] = prec->vertical_m;
+    if (prec->has_velocity) p["velocity_mps"] = prec->velocity_mps;
+    if (prec->has_attitude) p["attitude_deg"] = core::rad_to_deg(prec->attitude_rad);
+    j["precision"] = p;
+  }
+  if (f.count("--json")) {
+    std::cout << j.dump(2) << std::endl;
+    return 0;
+  }
+  std::cout << "truth " << truth.path << " (" << truth.record.nav.size() << " epochs)\n\n";
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    run_table(std::cout, runs[i], files[i]);
+    std::cout << '\n';
+  }
+  if (prec) {
+    Table t({"precision over " + std::to_string(prec->runs) + " runs (ν = " + std::to_string(prec->runs - 1) + ")", "value", "unit"});
+    if (prec->has_position) t.row({"position σ_p (2)", plain(prec->position_m, 4), "m"});
+    if (prec->has_velocity) t.row({"velocity σ_v (8)", plain(prec->velocity_mps, 4), "m/s"});
+    if (prec->has_attitude) t.row({"attitude σ_a (5)", plain(core::rad_to_deg(prec->attitude_rad), 4), "°"});
+    std::cout << t.str();
+  }
+  return 0;
+}
+
+int analyze_outage(int argc, char** argv) {
+  auto f = parse_flags(argc, argv, 3, {"--truth", "--terminal", "--format", "--cut-tow", "--at", "--sbg-week", "--leap-seconds"}, {"--json"});
+  if (!f.count("--truth")) throw UsageError("analyze outage needs --truth T.csv");
+  if (!f.count("--terminal")) throw UsageError("analyze outage needs --terminal FILE");
+  const auto format = f.count("--format") ? parse_format_flag("--format", f["--format"]) : drivers::formats::Format::Auto;
+  core::OutageOptions oo;
+  if (f.count("--at")) {
+    oo.after_s = parse_double_list("--at", f["--at"]);
+    for (double a : oo.after_s)
+      if (!(a > 0)) throw UsageError("--at needs hold times > 0 s, e.g. 60,600,3600");
+  }
+  const auto opt = read_options(f);
+  const NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
+  const NavFile term = read_nav(f["--terminal"], format, opt);
+  if (f.count("--cut-tow")) {
+    const double tow = parse_double("--cut-tow", f["--cut-tow"]);
+    if (!(tow >= 0 && tow < 604800)) throw UsageError("--cut-tow must be a GPS time of week within [0, 604800) s");
+    // The week of the terminal's record; a cut after a week rollover belongs to the next week.
+    const auto first = core::week_tow_from_gps_time(term.record.nav.front().t);
+    core::GpsTimeNs t = core::gps_time_from_week_tow(first.week, tow);
+    if (tow < first.tow_s - 302400.0) t += core::kSecondsPerWeek * core::kNsPerSecond;
+    oo.cut_t = t;
+  }
+  core::OutageHold h;
+  try {
+    h = core::outage_hold(term.record.nav, truth.record.nav, oo);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(term.path + " against " + truth.path + ": " + e.what());
+  }
+  const auto cut = core::week_tow_from_gps_time(h.cut_t);
+  json j = {{"truth", truth.path}, {"terminal", term.path}, {"cut_tow_s", cut.tow_s}, {"cut_gps_week", cut.week},
+            {"cut_detected", h.cut_detected}, {"rejected_lines", term.record.stats.rejected_total()}};
+  json hold = json::array();
+  for (const auto& p : h.hold) {
+    json e = {{"after_s", p.after_s}, {"available", p.available}, {"epochs", p.epochs}};
+    for (const char* k : {"error_3d_m", "horizontal_m", "vertical_m", "rms_3d_m", "max_3d_m"}) e[k] = nullptr;
+    if (p.available) {
+      e["error_3d_m"] = p.error_3d_m;
+      e["horizontal_m"] = p.horizontal_m;
+      e["vertical_m"] = p.vertical_m;
+      e["rms_3d_m"] = p.rms_3d_m;
+      e["max_3d_m"] = p.max_3d_m;
+      e["error_enu_m"] = {p.error_enu_m.x(), p.error_enu_m.y(), p.error_enu_m.z()};
+    }
+    hold.push_back(e);
+  }
+  j["hold"] = hold;
+  if (f.count("--json")) {
+    std::cout << j.dump(2) << std::endl;
+    return 0;
+  }
+  std::cout << term.path << " against " << truth.path << ": GNSS cut at week " << cut.week << " TOW " << plain(cut.tow_s, 10)
+            << " s (" << (h.cut_detected ? "found from the inertial-only status" : "given") << ")\n\n";
+  Table t({"after [s]", "3-D error (9) [m]", "horizontal [m]", "vertical [m]", "RMS 3-D [m]", "max 3-D [m]"});
+  for (const auto& p : h.hold) {
+    if (!p.available) t.row({plain(p.after_s), "— (record does not reach it)", "", "", "", ""});
+    else t.row({plain(p.after_s), plain(p.error_3d_m, 5), plain(p.horizontal_m, 5), plain(p.vertical_m, 5), plain(p.rms_3d_m, 5), plain(p.max_3d_m, 5)});
+  }
+  std::cout << t.str();
+  return 0;
+}
+
+int analyze_road(int argc, char** argv) {
+  auto f = parse_flags(argc, argv, 3, {"--reference", "--terminal", "--format", "--reference-format", "--lever-arm", "--sbg-week", "--leap-seconds"}, {"--json"});
+  if (!f.count("--reference")) throw UsageError("analyze road needs --reference REF");
+  if (!f.count("--terminal")) throw UsageError("analyze road needs --terminal DUT");
+  const auto format = f.count("--format") ? parse_format_flag("--format", f["--format"]) : drivers::formats::Format::Auto;
+  const auto ref_format = f.count("--reference-format") ? parse_format_flag("--reference-format", f["--reference-format"]) : drivers::formats::Format::Auto;
+  core::RoadTestOptions ro;
+  if (f.count("--lever-arm")) {
+    const auto l = parse_double_list("--lever-arm", f["--lever-arm"]);
+    if (l.size() != 3) throw UsageError("--lever-arm needs three numbers in metres, e.g. 0.5,0,1.2");
+    ro.compare.lever_arm_b_m = {l[0], l[1], l[2]};
+  }
+  const auto opt = read_options(f);
+  const NavFile ref = read_nav(f["--reference"], ref_format, opt);
+  const NavFile dut = read_nav(f["--terminal"], format, opt);
+  core::RoadTestResult r;
+  try {
+    r = core::road_test(dut.record.nav, ref.record.nav, ro);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(dut.path + " against " + ref.path + ": " + e.what());
+  }
+  json j = run_json(r.run, dut);
+  j["reference"] = ref.path;
+  j["station"] = {{"lat_deg", core::rad_to_deg(r.station.lat_rad)}, {"lon_deg", core::rad_to_deg(r.station.lon_rad)}, {"height_m", r.station.height_m}};
+  j["points"] = r.points;
+  if (r.run.has_position) j["position_deviation_m"] = r.position_deviation_m;
+  if (r.run.has_attitude) j["attitude_deviation_deg"] = core::rad_to_deg(r.attitude_deviation_rad);
+  j["mean_speed_mps"] = r.mean_speed_mps;
+  j["lever_arm_m"] = {ro.compare.lever_arm_b_m.x(), ro.compare.lever_arm_b_m.y(), ro.compare.lever_arm_b_m.z()};
+  json warnings = json::array();
+  if (r.few_points_warning)
+    warnings.push_back("only " + std::to_string(r.points) + " points aligned; the method suggests at least " + std::to_string(ro.suggested_min_points));
+  if (r.low_speed_warning)
+    warnings.push_back("mean reference speed " + plain(r.mean_speed_mps, 3) + " m/s is below the suggested " + plain(ro.suggested_min_speed_mps) + " m/s");
+  j["few_points_warning"] = r.few_points_warning;
+  j["low_speed_warning"] = r.low_speed_warning;
+  j["warnings"] = warnings;
+  for (const auto& w : warnings) std::cerr << "navcal: warning: " << w.get<std::string>() << std::endl;
+  if (f.count("--json")) {
+    std::cout << j.dump(2) << std::endl;
+    return 0;
+  }
+  std::cout << "road test: " << dut.path << " against " << ref.path << ", station " << plain(core::rad_to_deg(r.station.lat_rad), 10)
+            << "°, " << plain(core::rad_to_deg(r.station.lon_rad), 10) << "°, " << plain(r.station.height_m, 7) << " m; "
+            << r.points << " points, mean speed " << plain(r.mean_speed_mps, 4) << " m/s\n";
+  run_table(std::cout, r.run, dut);
+  if (r.run.has_position) std::cout << "position deviation (3): " << plain(r.position_deviation_m, 5) << " m\n";
+  if (r.run.has_attitude) std::cout << "attitude deviation (6): " << plain(core::rad_to_deg(r.attitude_deviation_rad), 5) << " °\n";
+  for (const auto& w : warnings) std::cout << "warning: " << w.get<std::string>() << '\n';
+  return 0;
+}
+
+}  // namespace
+
+int cmd_analyze(int argc, char** argv) {
+  const std::string what = argc > 2 ? argv[2] : "";
+  if (what == "imu") return analyze_imu(argc, argv);
+  if (what == "allan") return analyze_allan(argc, argv);
+  if (what == "nav") return analyze_nav(argc, argv);
+  if (what == "outage") return analyze_outage(argc, argv);
+  if (what == "road") return analyze_road(argc, argv);
+  throw UsageError(what.empty() ? "analyze needs imu, allan, nav, outage or road"
+                                : "unknown analysis '" + what + "' (use imu, allan, nav, outage or road)");
+}
+
+}  // namespace navcal::cli

@@ -1,0 +1,119 @@
+// The exported raw record is exactly what the job measured: a scale-factor job
+// on the in-process virtual station, its record exported through
+// JobService::record_csv, parsed with the turntable record parser and
+// re-analysed with core::analyze_turntable gives the job's own K per axis.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <thread>
+
+#include "navcal/core/turntable_analysis.hpp"
+#include "navcal/core/units.hpp"
+#include "navcal/db/database.hpp"
+#include "navcal/drivers/emulators/virtual_station.hpp"
+#include "navcal/drivers/formats/turntable_record.hpp"
+#include "navcal/server/event_bus.hpp"
+#include "navcal/server/jobs/job_service.hpp"
+#include "navcal/server/jobs/station.hpp"
+#include "navcal/server/jobs/virtual_station_entry.hpp"
+
+namespace fs = std::filesystem;
+using namespace navcal;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kLatitudeDeg = 39.9;
+
+struct RecordBench {
+  explicit RecordBench(double speed, core::GyroErrorModel gyro) {
+    dir = fs::temp_directory_path() / ("navcal-recordtest-" + std::to_string(::getpid()) + "-" +
+                                       std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+    fs::create_directories(dir);
+    db = db::Database::open((dir / "navcal.db").string());
+    drivers::emulators::VirtualStationConfig vc;
+    vc.speed = speed;
+    vc.latitude_rad = core::deg_to_rad(kLatitudeDeg);
+    vc.terminal.gyro = gyro;
+    vc.terminal.seed = 7;
+    vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
+    vs->start();
+    service = std::make_unique<server::jobs::JobService>(db, events);
+    service->add_station(server::jobs::virtual_station_entry(*vs));
+  }
+  ~RecordBench() {
+    service->shutdown();
+    vs->stop();
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+
+  json wait_finished(std::int64_t id, std::chrono::seconds limit) {
+    const auto deadline = std::chrono::steady_clock::now() + limit;
+    for (;;) {
+      json j = service->get(id);
+      const std::string s = j["state"];
+      if (s != "queued" && s != "running") return j;
+      if (std::chrono::steady_clock::now() > deadline) return j;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+
+  fs::path dir;
+  std::shared_ptr<db::Database> db;
+  server::EventBus events;
+  std::unique_ptr<drivers::emulators::VirtualStation> vs;
+  std::unique_ptr<server::jobs::JobService> service;
+};
+
+core::GyroErrorModel truth_model() {
+  core::GyroErrorModel g;
+  g.scale_factor_error = {150e-6, -90e-6, 60e-6};
+  g.bias_radps = {core::dph_to_radps(0.5), core::dph_to_radps(-0.3), core::dph_to_radps(0.8)};
+  g.misalignment_rad(1, 0) = core::arcsec_to_rad(20);
+  g.misalignment_rad(0, 2) = core::arcsec_to_rad(-30);
+  g.arw_radpsqrts = core::dpsh_to_radpssqrt(0.05);
+  return g;
+}
+
+}  // namespace
+
+// Guards the export → parse → re-analysis chain: K per axis from the exported
+// record equals the job's stored K to a small fraction of its U (the record
+// holds every sample of every step window, values in their shortest exact form).
+TEST(RecordAnalysis, ExportedRecordReproducesJobScaleFactor) {
+  RecordBench b(200.0, truth_model());
+  json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
+      "params": {"scale_factor": {"rates_dps": [10, 50, 200], "min_record_s": 5, "settle_s": 1}}})"), "tester");
+  const std::int64_t id = job["id"];
+  json done = b.wait_finished(id, std::chrono::seconds(240));
+  ASSERT_EQ(done["state"], "done") << done.dump(2);
+
+  std::map<std::string, std::pair<double, double>> job_K;  // axis → (K, U)
+  const json results = b.service->results(id)["results"];
+  for (const auto& r : results)
+    if (r["quantity"] == "K") job_K[r["axis"].get<std::string>()] = {r["value"].get<double>(), r["U"].get<double>()};
+  ASSERT_EQ(job_K.size(), 3u) << results.dump(2);
+
+  const std::string csv = b.service->record_csv(id);
+  const std::vector<core::TurntableRow> rows = drivers::formats::parse_turntable_record(csv, "record.csv");
+  ASSERT_GT(rows.size(), 3u * 6u * 100u);
+  for (const auto& r : rows) ASSERT_EQ(r.test, core::TurntableTest::Rate);
+
+  const core::TurntableAnalysis a =
+      core::analyze_turntable(rows, core::Site{core::deg_to_rad(kLatitudeDeg), 0.0, std::nullopt});
+  const char* axes[3] = {"x", "y", "z"};
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(a.gyro_scale_factor[i].has_value()) << axes[i];
+    const auto [K, U] = job_K.at(axes[i]);
+    ASSERT_GT(U, 0.0);
+    EXPECT_NEAR(a.gyro_scale_factor[i]->K, K, 0.01 * U) << "axis " << axes[i];
+    // Both agree with the virtual terminal's truth within U as well.
+    EXPECT_NEAR(a.gyro_scale_factor[i]->K - 1.0, truth_model().scale_factor_error[i], a.gyro_scale_factor[i]->K_budget.expanded_uncertainty());
+  }
+  // Rate steps only: no bias, no accelerometer result, and the notes say why.
+  EXPECT_FALSE(a.gyro_bias.has_value());
+  EXPECT_FALSE(a.accel_six_position.has_value());
+}
