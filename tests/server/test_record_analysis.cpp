@@ -4,6 +4,8 @@
 // re-analysed with core::analyze_turntable gives the job's own K per axis.
 #include <gtest/gtest.h>
 
+#include "job_bench.hpp"
+
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -27,47 +29,6 @@ namespace {
 
 constexpr double kLatitudeDeg = 39.9;
 
-struct RecordBench {
-  explicit RecordBench(double speed, core::GyroErrorModel gyro) {
-    dir = fs::temp_directory_path() / ("navcal-recordtest-" + std::to_string(::getpid()) + "-" +
-                                       std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
-    fs::create_directories(dir);
-    db = db::Database::open((dir / "navcal.db").string());
-    drivers::emulators::VirtualStationConfig vc;
-    vc.speed = speed;
-    vc.latitude_rad = core::deg_to_rad(kLatitudeDeg);
-    vc.terminal.gyro = gyro;
-    vc.terminal.seed = 7;
-    vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
-    vs->start();
-    service = std::make_unique<server::jobs::JobService>(db, events);
-    service->add_station(server::jobs::virtual_station_entry(*vs));
-  }
-  ~RecordBench() {
-    service->shutdown();
-    vs->stop();
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-
-  json wait_finished(std::int64_t id, std::chrono::seconds limit) {
-    const auto deadline = std::chrono::steady_clock::now() + limit;
-    for (;;) {
-      json j = service->get(id);
-      const std::string s = j["state"];
-      if (s != "queued" && s != "running") return j;
-      if (std::chrono::steady_clock::now() > deadline) return j;
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-  }
-
-  fs::path dir;
-  std::shared_ptr<db::Database> db;
-  server::EventBus events;
-  std::unique_ptr<drivers::emulators::VirtualStation> vs;
-  std::unique_ptr<server::jobs::JobService> service;
-};
-
 core::GyroErrorModel truth_model() {
   core::GyroErrorModel g;
   g.scale_factor_error = {150e-6, -90e-6, 60e-6};
@@ -84,7 +45,7 @@ core::GyroErrorModel truth_model() {
 // record equals the job's stored K to a small fraction of its U (the record
 // holds every sample of every step window, values in their shortest exact form).
 TEST(RecordAnalysis, ExportedRecordReproducesJobScaleFactor) {
-  RecordBench b(200.0, truth_model());
+  jobtest::JobBench b(200.0, truth_model());
   json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
       "params": {"scale_factor": {"rates_dps": [10, 50, 200], "min_record_s": 5, "settle_s": 1}}})"), "tester");
   const std::int64_t id = job["id"];

@@ -3,6 +3,8 @@
 // file, the job service's runner and the estimators.
 #include <gtest/gtest.h>
 
+#include "job_bench.hpp"
+
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -27,47 +29,6 @@ using nlohmann::json;
 
 namespace {
 
-struct Bench {
-  explicit Bench(double speed, core::GyroErrorModel gyro) {
-    dir = fs::temp_directory_path() / ("navcal-jobtest-" + std::to_string(::getpid()) + "-" +
-                                       std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
-    fs::create_directories(dir);
-    db = db::Database::open((dir / "navcal.db").string());
-    drivers::emulators::VirtualStationConfig vc;
-    vc.speed = speed;
-    vc.latitude_rad = core::deg_to_rad(39.9);
-    vc.terminal.gyro = gyro;
-    vc.terminal.seed = 7;
-    vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
-    vs->start();
-    service = std::make_unique<server::jobs::JobService>(db, events);
-    service->add_station(server::jobs::virtual_station_entry(*vs));
-  }
-  ~Bench() {
-    service->shutdown();
-    vs->stop();
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-
-  json wait_finished(std::int64_t id, std::chrono::seconds limit) {
-    const auto deadline = std::chrono::steady_clock::now() + limit;
-    for (;;) {
-      json j = service->get(id);
-      const std::string s = j["state"];
-      if (s != "queued" && s != "running") return j;
-      if (std::chrono::steady_clock::now() > deadline) return j;
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-  }
-
-  fs::path dir;
-  std::shared_ptr<db::Database> db;
-  server::EventBus events;
-  std::unique_ptr<drivers::emulators::VirtualStation> vs;
-  std::unique_ptr<server::jobs::JobService> service;
-};
-
 core::GyroErrorModel truth_model() {
   core::GyroErrorModel g;
   g.scale_factor_error = {150e-6, -90e-6, 60e-6};
@@ -88,7 +49,7 @@ core::GyroErrorModel truth_model() {
 // terminal's configured truth within the stated expanded uncertainty, every raw
 // sample is in the record, and each result carries version, params and hash.
 TEST(ScaleFactorJob, AgreesWithVirtualTruthWithinU) {
-  Bench b(200.0, truth_model());
+  jobtest::JobBench b(200.0, truth_model());
   json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
       "params": {"scale_factor": {"rates_dps": [10, 50, 200], "min_record_s": 5, "settle_s": 1}}})"), "tester");
   const std::int64_t id = job["id"];
@@ -166,7 +127,7 @@ TEST(ScaleFactorJob, AgreesWithVirtualTruthWithinU) {
 // Guards the failure path: a dropped turntable link fails the job with a message
 // naming the turntable, the table comes to rest, and recorded samples are kept.
 TEST(ScaleFactorJob, DroppedTurntableLinkFailsSafely) {
-  Bench b(50.0, truth_model());
+  jobtest::JobBench b(50.0, truth_model());
   json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
       "params": {"scale_factor": {"rates_dps": [20, 100], "min_record_s": 30}}})"), "tester");
   const std::int64_t id = job["id"];
@@ -199,7 +160,7 @@ TEST(ScaleFactorJob, DroppedTurntableLinkFailsSafely) {
 // turntable and the timeout, the table's watchdog brings it to rest, and every
 // sample the message says was kept is in the database.
 TEST(ScaleFactorJob, StalledTurntableRepliesFailTheJobSafely) {
-  Bench b(50.0, truth_model());
+  jobtest::JobBench b(50.0, truth_model());
   json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
       "params": {"scale_factor": {"rates_dps": [20, 100], "min_record_s": 30}}})"), "tester");
   const std::int64_t id = job["id"];
@@ -232,7 +193,7 @@ TEST(ScaleFactorJob, StalledTurntableRepliesFailTheJobSafely) {
 
 // Guards the service's refusals (the routes map them to problem+json).
 TEST(ScaleFactorJob, UnknownStationIs404) {
-  Bench b(10.0, {});
+  jobtest::JobBench b(10.0, {});
   try {
     b.service->create(json{{"station", "bench-9"}, {"items", {"scale_factor"}}}, "tester");
     FAIL();

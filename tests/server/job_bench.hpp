@@ -1,0 +1,70 @@
+#pragma once
+// The job service on the in-process virtual station, for the job tests: a SQLite
+// file in a temporary directory, the station's devices on loopback (real Modbus
+// TCP, real terminal TCP stream), and the runner.
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "navcal/core/imu_error_model.hpp"
+#include "navcal/core/units.hpp"
+#include "navcal/db/database.hpp"
+#include "navcal/drivers/emulators/virtual_station.hpp"
+#include "navcal/server/event_bus.hpp"
+#include "navcal/server/jobs/job_service.hpp"
+#include "navcal/server/jobs/virtual_station_entry.hpp"
+
+namespace navcal::jobtest {
+
+struct JobBench {
+  /// `speed`: virtual seconds per real second; `gyro`: the virtual terminal's truth.
+  JobBench(double speed, core::GyroErrorModel gyro, double latitude_deg = 39.9) {
+    dir = std::filesystem::temp_directory_path() /
+          ("navcal-jobtest-" + std::to_string(::getpid()) + "-" +
+           std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+    std::filesystem::create_directories(dir);
+    db = db::Database::open((dir / "navcal.db").string());
+    drivers::emulators::VirtualStationConfig vc;
+    vc.speed = speed;
+    vc.latitude_rad = core::deg_to_rad(latitude_deg);
+    vc.terminal.gyro = gyro;
+    vc.terminal.seed = 7;
+    vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
+    vs->start();
+    service = std::make_unique<server::jobs::JobService>(db, events);
+    service->add_station(server::jobs::virtual_station_entry(*vs));
+  }
+  ~JobBench() {
+    service->shutdown();
+    vs->stop();
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+  JobBench(const JobBench&) = delete;
+  JobBench& operator=(const JobBench&) = delete;
+
+  /// The job once it has left queued/running, or as it is when `limit` passes.
+  nlohmann::json wait_finished(std::int64_t id, std::chrono::seconds limit) {
+    const auto deadline = std::chrono::steady_clock::now() + limit;
+    for (;;) {
+      nlohmann::json j = service->get(id);
+      const std::string s = j["state"];
+      if (s != "queued" && s != "running") return j;
+      if (std::chrono::steady_clock::now() > deadline) return j;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+
+  std::filesystem::path dir;
+  std::shared_ptr<db::Database> db;
+  server::EventBus events;
+  std::unique_ptr<drivers::emulators::VirtualStation> vs;
+  std::unique_ptr<server::jobs::JobService> service;
+};
+
+}  // namespace navcal::jobtest
