@@ -653,7 +653,7 @@ int analyze_outage(int argc, char** argv) {
 }
 
 int analyze_road(int argc, char** argv) {
-  auto f = parse_flags(argc, argv, 3, {"--reference", "--terminal", "--format", "--reference-format", "--lever-arm", "--sbg-week", "--leap-seconds"}, {"--json"});
+  auto f = parse_flags(argc, argv, 3, {"--reference", "--terminal", "--format", "--reference-format", "--lever-arm", "--lever-arm-body", "--sbg-week", "--leap-seconds"}, {"--json"});
   if (!f.count("--reference")) throw UsageError("analyze road needs --reference REF");
   if (!f.count("--terminal")) throw UsageError("analyze road needs --terminal DUT");
   const auto format = f.count("--format") ? parse_format_flag("--format", f["--format"]) : drivers::formats::Format::Auto;
@@ -661,7 +661,12 @@ int analyze_road(int argc, char** argv) {
   core::RoadTestOptions ro;
   if (f.count("--lever-arm")) {
     const auto l = parse_double_list("--lever-arm", f["--lever-arm"]);
-    if (l.size() != 3) throw UsageError("--lever-arm needs three numbers in metres, e.g. 0.5,0,1.2");
+    if (l.size() != 3) throw UsageError("--lever-arm needs three numbers E,N,U in metres, e.g. 0.5,0,1.2");
+    ro.compare.lever_arm_enu_m = {l[0], l[1], l[2]};
+  }
+  if (f.count("--lever-arm-body")) {
+    const auto l = parse_double_list("--lever-arm-body", f["--lever-arm-body"]);
+    if (l.size() != 3) throw UsageError("--lever-arm-body needs three numbers X,Y,Z in metres (forward, left, up)");
     ro.compare.lever_arm_b_m = {l[0], l[1], l[2]};
   }
   const auto opt = read_options(f);
@@ -680,7 +685,8 @@ int analyze_road(int argc, char** argv) {
   if (r.run.has_position) j["position_deviation_m"] = r.position_deviation_m;
   if (r.run.has_attitude) j["attitude_deviation_deg"] = core::rad_to_deg(r.attitude_deviation_rad);
   j["mean_speed_mps"] = r.mean_speed_mps;
-  j["lever_arm_m"] = {ro.compare.lever_arm_b_m.x(), ro.compare.lever_arm_b_m.y(), ro.compare.lever_arm_b_m.z()};
+  j["lever_arm_enu_m"] = {ro.compare.lever_arm_enu_m.x(), ro.compare.lever_arm_enu_m.y(), ro.compare.lever_arm_enu_m.z()};
+  j["lever_arm_body_m"] = {ro.compare.lever_arm_b_m.x(), ro.compare.lever_arm_b_m.y(), ro.compare.lever_arm_b_m.z()};
   json warnings = json::array();
   if (r.few_points_warning)
     warnings.push_back("only " + std::to_string(r.points) + " points aligned; the method suggests at least " + std::to_string(ro.suggested_min_points));

@@ -97,12 +97,13 @@ Usage:
                         [--format …] [--json]
       Hold after a GNSS cut (found from the inertial-only status when not given):
       cut_tow_s, hold[] {after_s, error_3d_m, horizontal_m, vertical_m, rms_3d_m, max_3d_m}.
-  navcal analyze road --reference REF --terminal DUT [--lever-arm X,Y,Z]
-                      [--format …] [--reference-format …] [--json]
+  navcal analyze road --reference REF --terminal DUT [--lever-arm E,N,U]
+                      [--lever-arm-body X,Y,Z] [--format …] [--reference-format …] [--json]
       Road test in the station-centred ENU frame: formulas (3) and (6), the run
-      fields of `nav`, and a warning under 1200 aligned points. The lever arm [m]
-      is the terminal's output point relative to the reference's, in the
-      reference's body axes (forward, left, up).
+      fields of `nav`, and a warning under 1200 aligned points. Lever arms [m]: the
+      terminal's output point relative to the reference's, as a fixed E,N,U
+      offset (--lever-arm) and/or in the reference's body axes (forward, left,
+      up; --lever-arm-body, turned with the reference attitude).
   navcal convert --from auto|gpfpd|inspvax|sbg|nmea|csv --to csv IN OUT [--imu-out FILE]
       Any supported record → navcal CSV, one row per epoch; damaged lines give no
       row and are counted on stderr.

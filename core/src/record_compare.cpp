@@ -160,6 +160,7 @@ void check_options(const NavCompareOptions& o) {
   if (!(o.max_reference_gap_s > 0.0) || !std::isfinite(o.max_reference_gap_s))
     throw std::invalid_argument("record comparison: max_reference_gap_s must be finite and > 0");
   if (!o.lever_arm_b_m.allFinite()) throw std::invalid_argument("record comparison: lever arm must be finite");
+  if (!o.lever_arm_enu_m.allFinite()) throw std::invalid_argument("record comparison: ENU lever arm must be finite");
   if (!std::isfinite(o.terminal_time_offset_s))
     throw std::invalid_argument("record comparison: terminal_time_offset_s must be finite");
   if (!(o.time_offset_min_velocity_variation_mps >= 0.0))
@@ -388,6 +389,7 @@ void align_visit(std::span<const NavEpoch> terminal, std::span<const NavEpoch> r
       const Eigen::Vector3d X_term = proj->ecef_m(te.lat_rad, te.lon_rad, te.height_m, anchor_term);
       ae.position_error_enu_m = proj->R_ecef_enu() * (X_term - (Xa + f * (Xb - Xa)));
       if (lever) ae.position_error_enu_m -= C_b_enu * lever_frd;
+      ae.position_error_enu_m -= o.lever_arm_enu_m;
       if (!pr.velocity && pair_ok) ae.reference_velocity_enu_mps = proj->R_ecef_enu() * (Xb - Xa) / pair_dt;
     }
     if (pr.velocity) ae.reference_velocity_enu_mps = ra.v_enu_mps + f * (rb.v_enu_mps - ra.v_enu_mps);

@@ -267,6 +267,32 @@ TEST(RecordCompare, LeverArmAxesByHand) {
   EXPECT_LT(r.velocity.deviation_mps, 1e-6);
 }
 
+// Guards: a fixed ENU lever arm (the road test's E,N,U offset) moves the
+// reference position by exactly that vector, whatever the attitude, and leaves
+// velocity alone.
+TEST(RecordCompare, EnuLeverArm) {
+  const auto ref = reference_record(60.0);
+  const auto lc = local_cartesian();
+  const Eigen::Vector3d l_enu(1.0, -2.0, 0.5);
+  std::vector<NavEpoch> term;
+  for (double t = 1.0025; t < 59.0; t += 0.05) {
+    State s = trajectory(t);
+    s.p += l_enu;
+    term.push_back(make_epoch(kT0 + static_cast<GpsTimeNs>(std::llround(t * 1e9)), s, lc));
+  }
+  NavCompareOptions o;
+  const NavRunResult without = compare_run(term, ref, o);
+  EXPECT_NEAR(without.position.east.mean, 1.0, 1e-4);
+  EXPECT_NEAR(without.position.north.mean, -2.0, 1e-4);
+  EXPECT_NEAR(without.position.up.mean, 0.5, 1e-4);
+  o.lever_arm_enu_m = l_enu;
+  const NavRunResult with = compare_run(term, ref, o);
+  EXPECT_LT(with.position.deviation_m, 1e-4);
+  EXPECT_NEAR(with.velocity.deviation_mps, without.velocity.deviation_mps, 1e-12);
+  o.lever_arm_enu_m = {std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0};
+  EXPECT_THROW(compare_run(term, ref, o), std::invalid_argument);
+}
+
 // Guards: attitude interpolation across the 0/2π heading wrap, on unwrapped
 // angles and by slerp, gives the (zero) truth error, not ±2π artefacts.
 TEST(RecordCompare, AttitudeInterpolationAcrossHeadingWrap) {

@@ -111,6 +111,11 @@ struct NavCompareOptions {
   /// moves by C_b^n·l; velocity by C_b^n·(ω_nb^b × l), ω from the reference
   /// attitude's rate between its bracketing epochs. Needs reference attitude.
   Eigen::Vector3d lever_arm_b_m = Eigen::Vector3d::Zero();
+  /// A fixed offset of the terminal's output point from the reference's in local
+  /// ENU [m] (a surveyed antenna or mounting offset on a vehicle that does not turn
+  /// much, as the road test's `--lever-arm E,N,U` gives it): the reference position
+  /// moves by it; velocity is unchanged. Applied after lever_arm_b_m.
+  Eigen::Vector3d lever_arm_enu_m = Eigen::Vector3d::Zero();
   /// Added to every terminal time tag before alignment [s].
   double terminal_time_offset_s = 0.0;
   /// ENU origin; default the first reference epoch that has a position.
