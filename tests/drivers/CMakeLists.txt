@@ -5,3 +5,4 @@ gtest_discover_tests(navcal_drivers_tests PROPERTIES LABELS unit DISCOVERY_TIMEO
 include(turntable_tests.cmake OPTIONAL)
 include(terminal_tests.cmake OPTIONAL)
 include(formats_tests.cmake OPTIONAL)
+include(turntable_record_tests.cmake OPTIONAL)
