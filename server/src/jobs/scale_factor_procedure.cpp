@@ -60,12 +60,27 @@ bool status_newer_than(const drivers::TurntableStatus& st, const core::ImuSample
   return st.host_steady_ns >= smp.host_steady_ns;
 }
 
+std::int64_t host_steady_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// The first sample received at or after host time `host_ns`. The procedure may
+// read samples some way behind their arrival (at high virtual speed a backlog of
+// seconds of device time is normal), so "the device time when the command was
+// sent" or "when the table was seen at rate" is the time tag of the first sample
+// that arrived after that moment, never of one still queued from before it.
+core::ImuSample sample_after(ProcedureContext& ctx, const std::string& orient, std::int64_t host_ns) {
+  core::ImuSample s = ctx.next_sample(orient);
+  while (s.host_steady_ns < host_ns) s = ctx.next_sample(orient);
+  return s;
+}
+
 // On a device-time budget running out: when the table's last status is older than
 // a few polls, the table has stopped answering, which is the failure to report.
 std::string table_silence(ProcedureContext& ctx) {
   const drivers::TurntableStatus st = ctx.table.status();  // throws once the link is lost
-  const std::int64_t now =
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  const std::int64_t now = host_steady_now_ns();
   constexpr std::int64_t kFreshNs = 200'000'000;  // five polls at 25 Hz
   if (st.host_steady_ns == 0 || now - st.host_steady_ns <= kFreshNs) return "";
   return " (no status reply for " + std::to_string((now - st.host_steady_ns) / 1'000'000) +
@@ -74,7 +89,7 @@ std::string table_silence(ProcedureContext& ctx) {
 
 // Wait, by the terminal's time tags, until the inner axis is at rest.
 void wait_for_rest(ProcedureContext& ctx, const std::string& orient, double timeout_s) {
-  const GpsTimeNs t0 = ctx.next_sample(orient).device_time_ns;
+  const GpsTimeNs t0 = sample_after(ctx, orient, host_steady_now_ns()).device_time_ns;
   for (;;) {
     const auto s = ctx.next_sample(orient);
     const drivers::TurntableStatus st = table_status(ctx, s);
@@ -157,7 +172,7 @@ std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFa
         ctx.table.run_rate(TableAxis::Inner, rate_radps, accel_radps2);
 
         // At rate, by the table's status, within a device-time budget.
-        const GpsTimeNs t_cmd = ctx.next_sample(orient).device_time_ns;
+        const GpsTimeNs t_cmd = sample_after(ctx, orient, host_steady_now_ns()).device_time_ns;
         const double reach_budget_s = 2 * std::abs(rate_dps) / p.accel_dps2 + 30;
         GpsTimeNs t_at = 0;
         for (;;) {
@@ -165,7 +180,8 @@ std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFa
           const drivers::TurntableStatus st = table_status(ctx, smp);
           const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
           if (ax.at_rate && std::abs(ax.rate_radps - rate_radps) <= 1e-3 * std::abs(rate_radps) + core::dps_to_radps(0.01)) {
-            t_at = smp.device_time_ns;
+            // Samples queued before this status was read may predate reaching the rate.
+            t_at = sample_after(ctx, orient, st.host_steady_ns).device_time_ns;
             break;
           }
           if (ax.fault) throw drivers::DeviceError(ctx.table.name(), "inner axis fault " + std::to_string(ax.fault_code) + " while accelerating to " + rate_label(rate_dps));
