@@ -60,6 +60,17 @@ struct JobBench {
     }
   }
 
+  /// The inner axis's true rate (the emulator's own, not through the driver) [rad/s].
+  double inner_rate_radps() { return vs->turntable().axis_truth(0).rate_radps; }
+
+  /// Waits until `pred(inner rate)` holds or `limit` passes (wall time).
+  template <class Pred>
+  void wait_inner_rate(Pred pred, std::chrono::seconds limit) {
+    const auto deadline = std::chrono::steady_clock::now() + limit;
+    while (!pred(inner_rate_radps()) && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+
   std::filesystem::path dir;
   std::shared_ptr<db::Database> db;
   server::EventBus events;

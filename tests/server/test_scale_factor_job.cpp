@@ -132,10 +132,7 @@ TEST(ScaleFactorJob, DroppedTurntableLinkFailsSafely) {
       "params": {"scale_factor": {"rates_dps": [20, 100], "min_record_s": 30}}})"), "tester");
   const std::int64_t id = job["id"];
   // Wait until the table turns, then cut it off: stalled replies and dropped sockets.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (std::abs(b.vs->turntable().axis_truth(0).rate_radps) < core::dps_to_radps(10) &&
-         std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  b.wait_inner_rate([](double w) { return std::abs(w) >= core::dps_to_radps(10); }, std::chrono::seconds(60));
   ASSERT_GT(std::abs(b.vs->turntable().axis_truth(0).rate_radps), core::dps_to_radps(10));
   b.vs->turntable().inject(drivers::emulators::TableFault::StallReplies);
   b.vs->turntable().inject(drivers::emulators::TableFault::DropConnections);
@@ -146,9 +143,7 @@ TEST(ScaleFactorJob, DroppedTurntableLinkFailsSafely) {
   EXPECT_NE(msg.find("turntable"), std::string::npos) << msg;
   EXPECT_NE(msg.find("samples kept"), std::string::npos) << msg;
   // The table's own safety (dropped connection while moving / watchdog) brings it to rest.
-  const auto rest_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (std::abs(b.vs->turntable().axis_truth(0).rate_radps) > 1e-9 && std::chrono::steady_clock::now() < rest_deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  b.wait_inner_rate([](double w) { return std::abs(w) <= 1e-9; }, std::chrono::seconds(10));
   EXPECT_NEAR(b.vs->turntable().axis_truth(0).rate_radps, 0.0, 1e-9);
   db::SampleStore store(b.db);
   EXPECT_GT(store.count_imu(id, "terminal.imu"), 100);
@@ -164,10 +159,7 @@ TEST(ScaleFactorJob, StalledTurntableRepliesFailTheJobSafely) {
   json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
       "params": {"scale_factor": {"rates_dps": [20, 100], "min_record_s": 30}}})"), "tester");
   const std::int64_t id = job["id"];
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (std::abs(b.vs->turntable().axis_truth(0).rate_radps) < core::dps_to_radps(10) &&
-         std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  b.wait_inner_rate([](double w) { return std::abs(w) >= core::dps_to_radps(10); }, std::chrono::seconds(60));
   ASSERT_GT(std::abs(b.vs->turntable().axis_truth(0).rate_radps), core::dps_to_radps(10));
   b.vs->turntable().inject(drivers::emulators::TableFault::StallReplies);
 
@@ -178,9 +170,7 @@ TEST(ScaleFactorJob, StalledTurntableRepliesFailTheJobSafely) {
   // Either the driver's verdict (three polls timed out) or the procedure's (the
   // status stopped while the terminal streamed), whichever comes first.
   EXPECT_TRUE(msg.find("timed out") != std::string::npos || msg.find("time out") != std::string::npos) << msg;
-  const auto rest_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (std::abs(b.vs->turntable().axis_truth(0).rate_radps) > 1e-9 && std::chrono::steady_clock::now() < rest_deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  b.wait_inner_rate([](double w) { return std::abs(w) <= 1e-9; }, std::chrono::seconds(10));
   EXPECT_NEAR(b.vs->turntable().axis_truth(0).rate_radps, 0.0, 1e-9);
 
   const auto open = msg.rfind('(');
