@@ -8,4 +8,5 @@ target_sources(navcal_drivers PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/src/formats/sbg_text.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/formats/navcal_csv.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/formats/record_reader.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/src/formats/scenario_json.cpp
 )

@@ -15,7 +15,7 @@
 #include "navcal/core/trajectory.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/drivers/formats/navcal_csv.hpp"
-#include "scenario_json.hpp"
+#include "navcal/drivers/formats/scenario_json.hpp"
 
 namespace navcal::cli {
 
@@ -28,11 +28,11 @@ int cmd_scenario(int argc, char** argv) {
   if (!(rate_hz >= 1.0 && rate_hz <= 2000.0)) throw UsageError("--rate-hz must be within 1…2000 Hz");
 
   const std::string scen_path = f["--scenario"];
-  const core::Scenario scenario = scenario_from_json(read_file(scen_path), scen_path);
+  const core::Scenario scenario = drivers::formats::scenario_from_json(read_file(scen_path), scen_path);
 
   std::optional<std::uint64_t> seed;
   core::ImuErrorModel model;  // all zero: the ideal IMU
-  if (f.count("--imu-errors")) model = imu_error_model_from_json(read_file(f["--imu-errors"]), f["--imu-errors"], seed);
+  if (f.count("--imu-errors")) model = drivers::formats::imu_error_model_from_json(read_file(f["--imu-errors"]), f["--imu-errors"], seed);
   if (f.count("--seed")) {
     try {
       std::size_t used = 0;

@@ -17,6 +17,7 @@
 #include "navcal/core/units.hpp"
 #include "navcal/db/database.hpp"
 #include "navcal/drivers/emulators/virtual_station.hpp"
+#include "navcal/drivers/formats/scenario_json.hpp"
 #include "navcal/server/auth.hpp"
 #include "navcal/server/event_bus.hpp"
 #include "navcal/server/jobs/job_service.hpp"
@@ -269,6 +270,9 @@ int main(int argc, char** argv) {
     std::cerr << "navcal: " << e.what() << "\n(see navcal help)" << std::endl;
     return 2;
   } catch (const InputError& e) {
+    std::cerr << "navcal: " << e.what() << std::endl;
+    return 2;
+  } catch (const navcal::drivers::formats::ScenarioJsonError& e) {  // a scenario or error-model file
     std::cerr << "navcal: " << e.what() << std::endl;
     return 2;
   } catch (const std::exception& e) {

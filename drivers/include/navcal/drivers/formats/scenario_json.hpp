@@ -1,18 +1,26 @@
 #pragma once
-// JSON files of `navcal scenario`: the scenario S.json and the IMU error model
-// E.json (field lists in the usage text of main.cpp and below). Degrees, °/h,
+// The scenario S.json (Appendix C trajectory) and the IMU error model E.json, as
+// `navcal scenario`, the GSIM/1 LOAD and IMU_CONFIG commands and the virtual terminal read them
+// (field lists below). Degrees, °/h,
 // ppm, arc-seconds and mg at this edge; core::Scenario / core::ImuErrorModel
 // in SI and radians. Unknown fields are refused (a typo must not silently
-// leave an error term at zero). Errors throw InputError naming the file and
+// leave an error term at zero). Errors throw ScenarioJsonError naming the source and
 // the JSON path ("S.json: segments[2].duration_s must be > 0").
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include "navcal/core/imu_synthesis.hpp"
 #include "navcal/core/trajectory.hpp"
 
-namespace navcal::cli {
+namespace navcal::drivers::formats {
+
+/// A scenario or error-model document that cannot be read; the message names the
+/// source and the JSON path.
+struct ScenarioJsonError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 
 /// S.json: {"start": {"gps_week", "gps_tow_s"},
 ///          "initial": {"lat_deg", "lon_deg", "height_m", "speed_mps", "roll_deg", "pitch_deg", "heading_deg"},
@@ -34,4 +42,4 @@ core::Scenario scenario_from_json(const std::string& text, const std::string& so
 core::ImuErrorModel imu_error_model_from_json(const std::string& text, const std::string& source,
                                               std::optional<std::uint64_t>& seed);
 
-}  // namespace navcal::cli
+}  // namespace navcal::drivers::formats

@@ -1,4 +1,4 @@
-#include "scenario_json.hpp"
+#include "navcal/drivers/formats/scenario_json.hpp"
 
 #include <cmath>
 #include <initializer_list>
@@ -6,10 +6,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "cli.hpp"
 #include "navcal/core/units.hpp"
 
-namespace navcal::cli {
+namespace navcal::drivers::formats {
 
 namespace {
 
@@ -19,7 +18,7 @@ struct Reader {
   std::string source;
 
   [[noreturn]] void fail(const std::string& path, const std::string& problem) const {
-    throw InputError(source + ": " + path + " " + problem);
+    throw ScenarioJsonError(source + ": " + path + " " + problem);
   }
 
   void keys(const json& j, const std::string& path, std::initializer_list<const char*> allowed) const {
@@ -85,7 +84,7 @@ json parse(const std::string& text, const std::string& source) {
   try {
     return json::parse(text);
   } catch (const json::exception& e) {
-    throw InputError(source + ": not valid JSON (" + e.what() + ")");
+    throw ScenarioJsonError(source + ": not valid JSON (" + e.what() + ")");
   }
 }
 
@@ -138,7 +137,7 @@ core::Scenario scenario_from_json(const std::string& text, const std::string& so
   try {
     core::validate(s);
   } catch (const std::invalid_argument& e) {
-    throw InputError(source + ": " + e.what());
+    throw ScenarioJsonError(source + ": " + e.what());
   }
   return s;
 }
@@ -189,9 +188,9 @@ core::ImuErrorModel imu_error_model_from_json(const std::string& text, const std
   try {
     core::validate(m);
   } catch (const std::invalid_argument& e) {
-    throw InputError(source + ": " + e.what());
+    throw ScenarioJsonError(source + ": " + e.what());
   }
   return m;
 }
 
-}  // namespace navcal::cli
+}  // namespace navcal::drivers::formats
