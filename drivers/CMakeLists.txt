@@ -11,3 +11,9 @@ include(terminal.cmake OPTIONAL)
 include(formats.cmake OPTIONAL)
 include(turntable_record.cmake OPTIONAL)
 include(links.cmake OPTIONAL)
+# The GNSS/INS joint simulator: NavSimulator, the GSIM/1 driver and emulator, its IMU frame.
+include(simulator.cmake OPTIONAL)
+# The virtual terminal's navigation side (filter output, SDK control server).
+include(virtual_terminal_nav.cmake OPTIONAL)
+# The terminal's SDK control link (driver side).
+include(terminal_control.cmake OPTIONAL)
