@@ -78,6 +78,30 @@ TEST(SbgText, Rejections) {
   EXPECT_EQ(q.parse_line("910.540\t-1.773\t9.946").fault.error, ParseError::BadHeader);
 }
 
+
+TEST(SbgText, WidestHeaderAndATrailingTab) {
+  // A header of kMaxColumns columns: a row of as many cells parses; the same
+  // row with a trailing tab has one cell more than can be stored and is
+  // refused (it once read past the field array).
+  std::string header = "GPS Time (S)\tLatitude\tLongitude\tAltitude MSL (m)";
+  std::string row = "910.540\t39.0\t116.0\t70.0";
+  for (std::size_t i = 4; i < SbgTextParser::kMaxColumns; ++i) {
+    header += "\tExtra " + std::to_string(i);
+    row += "\t" + std::to_string(i);
+  }
+  SbgTextParser p;
+  ASSERT_FALSE(p.parse_line(header).fault);
+  ASSERT_TRUE(p.has_header());
+  const auto ok = p.parse_line(row);
+  ASSERT_TRUE(ok) << to_string(ok.fault.error);
+  EXPECT_NEAR(ok->lat_rad / kDeg, 39.0, 1e-12);
+  EXPECT_EQ(p.parse_line(row + "\t").fault.error, ParseError::FieldCount);
+
+  // With fewer columns a trailing tab is only an empty last cell.
+  SbgTextParser q;
+  ASSERT_FALSE(q.parse_line(kSbg[1]).fault);
+  EXPECT_TRUE(q.parse_line(std::string(kSbg[2]) + "\t"));
+}
 TEST(NavcalCsv, ReadsNavigationByHeaderName) {
   NavcalCsvParser p;
   EXPECT_FALSE(p.parse_line("# exported by navcal").fault);

@@ -42,13 +42,14 @@ class SbgTextParser {
   static bool looks_like_header(std::string_view line);
 
   enum Column : std::uint8_t { kTime, kRoll, kPitch, kYaw, kLat, kLon, kAltMsl, kVn, kVe, kVd, kVu, kColumnCount, kSkip };
+  /// Columns a header may have; a wider header gives BadHeader.
+  static constexpr std::size_t kMaxColumns = 64;
 
  private:
   bool parse_header(std::string_view line);
 
   SbgTextOptions opt_;
   bool header_seen_ = false, header_ok_ = false, tabs_ = false;
-  static constexpr std::size_t kMaxColumns = 64;
   std::array<Column, kMaxColumns> columns_{};
   std::size_t column_count_ = 0;
 };
