@@ -99,7 +99,8 @@ struct ModbusTurntable::Impl {
   TurntableStatus latest{};
   std::string lost_reason;
   std::atomic<LinkState> link{LinkState::Disconnected};
-  std::array<double, 3> rate_limit_radps{core::dps_to_radps(kDefaultRateLimit_dps[0]), core::dps_to_radps(kDefaultRateLimit_dps[1]),
+  // Written under cmd_mutex (connect, before every move), read by rate_limit_radps() from any thread.
+  std::array<std::atomic<double>, 3> rate_limit_radps{core::dps_to_radps(kDefaultRateLimit_dps[0]), core::dps_to_radps(kDefaultRateLimit_dps[1]),
                                          core::dps_to_radps(kDefaultRateLimit_dps[2])};
   std::uint16_t heartbeat = 0;
 
@@ -335,6 +336,31 @@ struct ModbusTurntable::Impl {
     if (!a.enabled) throw DeviceError(device, std::string("cannot ") + doing + ": " + ax + " is not enabled (call prepare())");
   }
 
+  /// The axis' rate limit and soft position limits as the table holds them now
+  /// (read before every move: an operator may change them on the table).
+  struct AxisLimits {
+    double rate_limit_radps = 0;
+    bool soft_limits_on = false;  ///< lo < hi; lo = hi (e.g. 0, 0) is continuous rotation
+    double soft_lo_rad = 0, soft_hi_rad = 0;
+  };
+  AxisLimits read_limits(TableAxis axis) {
+    const int i = axis_index(axis);
+    const int B = c3::axis_base(i + 1);
+    std::uint16_t rl[2], sl[4];
+    Io io = read_holding(B + c3::HR_RATE_LIMIT, 2, rl);
+    if (io.ok) io = read_holding(B + c3::HR_SOFT_LIMIT_LO, 4, sl);
+    if (!io.ok) throw DeviceError(device, std::string("cannot read the ") + axis_name(axis) + " axis' limits (" + io.error + ")");
+    AxisLimits l;
+    const double dps = c3::decode_f32(rl, cfg.word_order);
+    l.rate_limit_radps = core::dps_to_radps(std::isfinite(dps) && dps > 0 ? dps : kDefaultRateLimit_dps[i]);
+    rate_limit_radps[i] = l.rate_limit_radps;
+    const double lo = c3::decode_f32(&sl[0], cfg.word_order), hi = c3::decode_f32(&sl[2], cfg.word_order);
+    l.soft_limits_on = std::isfinite(lo) && std::isfinite(hi) && hi > lo;
+    l.soft_lo_rad = core::deg_to_rad(lo);
+    l.soft_hi_rad = core::deg_to_rad(hi);
+    return l;
+  }
+
   void check_rate(TableAxis axis, double rate_radps) const {
     const double limit = rate_limit_radps[axis_index(axis)];
     if (!std::isfinite(rate_radps))
@@ -373,8 +399,12 @@ struct ModbusTurntable::Impl {
         const double dps = c3::decode_f32(r, cfg.word_order);
         rate_limit_radps[i] = core::dps_to_radps(std::isfinite(dps) && dps > 0 ? dps : kDefaultRateLimit_dps[i]);
       }
-      // The table brakes when our heartbeat stops for this long: ten poll periods, at least 1 s.
-      const auto watchdog_ms = static_cast<std::uint16_t>(std::max(1000.0, std::ceil(10'000.0 / cfg.poll_hz)));
+      // The table brakes when our heartbeat stops for this long: twelve poll periods,
+      // at least 500 ms (480 ms at 25 Hz). When the link itself fails (exception or
+      // corrupt replies, so no STOP can get through) the watchdog is what stops the
+      // table; three failed polls (120 ms) declare the link lost, so the table is
+      // braking some 400 ms later.
+      const auto watchdog_ms = static_cast<std::uint16_t>(std::max(500.0, std::ceil(12'000.0 / cfg.poll_hz)));
       if (Io io = write1(c3::HR_WATCHDOG_MS, watchdog_ms); !io.ok)
         throw DeviceError(device, "cannot set the watchdog (" + io.error + ")");
     } catch (...) {
@@ -438,6 +468,7 @@ void ModbusTurntable::run_rate(TableAxis axis, double rate_radps, double accel_r
   const int i = axis_index(axis);
   std::lock_guard lock(impl_->cmd_mutex);
   impl_->ensure_link();
+  impl_->read_limits(axis);
   impl_->check_rate(axis, rate_radps);
   const std::string ax = std::string(axis_name(axis)) + " axis";
   if (!(accel_radps2 > 0) || !std::isfinite(accel_radps2))
@@ -457,24 +488,32 @@ void ModbusTurntable::run_rate(TableAxis axis, double rate_radps, double accel_r
   });
 }
 
-void ModbusTurntable::move_to(TableAxis axis, double position_rad, double rate_radps) {
+void ModbusTurntable::move_to(TableAxis axis, double position_rad, double rate_radps, double accel_radps2) {
   const int i = axis_index(axis);
   std::lock_guard lock(impl_->cmd_mutex);
   impl_->ensure_link();
   const std::string ax = std::string(axis_name(axis)) + " axis";
   if (!std::isfinite(position_rad)) throw DeviceError(impl_->device, ax + ": the requested position is not a number");
   if (!(std::abs(rate_radps) > 0)) throw DeviceError(impl_->device, ax + ": a move needs a positive rate");
+  if (!(accel_radps2 > 0) || !std::isfinite(accel_radps2))
+    throw DeviceError(impl_->device, ax + ": the acceleration limit must be positive (got " + fmt("%.3f", core::rad_to_deg(accel_radps2)) + " °/s²)");
+  const Impl::AxisLimits lim = impl_->read_limits(axis);
   impl_->check_rate(axis, rate_radps);
+  if (lim.soft_limits_on && (position_rad < lim.soft_lo_rad || position_rad > lim.soft_hi_rad))
+    throw DeviceError(impl_->device, ax + ": target " + fmt("%.6f", core::rad_to_deg(position_rad)) + "° is outside the soft limits " +
+                                         fmt("%.6f", core::rad_to_deg(lim.soft_lo_rad)) + "° … " + fmt("%.6f", core::rad_to_deg(lim.soft_hi_rad)) + "°");
   impl_->check_ready_for_motion(axis, "move");
   const int B = c3::axis_base(i + 1);
   const auto o = impl_->cfg.word_order;
   const std::string what = ax + " move to " + fmt("%.6f", core::rad_to_deg(position_rad)) + "° at " +
                            fmt("%.3f", core::radps_to_dps(std::abs(rate_radps))) + " °/s";
   impl_->command(what, [&] {
-    std::uint16_t r[4];
+    // Position setpoint, rate setpoint and acceleration limit: six contiguous registers.
+    std::uint16_t r[6];
     c3::encode_f32(static_cast<float>(core::rad_to_deg(position_rad)), o, &r[0]);
     c3::encode_f32(static_cast<float>(core::radps_to_dps(std::abs(rate_radps))), o, &r[2]);
-    Io io = impl_->write(B + c3::HR_POS_SETPOINT, 4, r);
+    c3::encode_f32(static_cast<float>(core::rad_to_deg(accel_radps2)), o, &r[4]);
+    Io io = impl_->write(B + c3::HR_POS_SETPOINT, 6, r);
     if (io.ok) io = impl_->write1(B + c3::HR_MODE_REQ, static_cast<std::uint16_t>(AxisMode::Position));
     if (io.ok) io = impl_->write1(B + c3::HR_AXIS_CMD, c3::Go);
     return io;

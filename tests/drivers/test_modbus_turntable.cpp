@@ -162,7 +162,7 @@ TEST_F(ModbusTurntableDriver, ConnectReadsStateLimitsAndStopsFirst) {
   EXPECT_NEAR(radps_to_dps(table->rate_limit_radps(TableAxis::Outer)), 150.0, 1e-4);
 
   // The driver configured the watchdog and keeps the heartbeat going.
-  EXPECT_EQ(raw().hr(c3::HR_WATCHDOG_MS), 1000);
+  EXPECT_EQ(raw().hr(c3::HR_WATCHDOG_MS), 500);  // twelve poll periods at 25 Hz, at least 500 ms
   const std::uint16_t hb = raw().hr(c3::HR_HEARTBEAT_IN);
   EXPECT_TRUE(wait_for([&] { return raw().hr(c3::HR_HEARTBEAT_IN) != hb; }, 3000ms));
   const std::uint32_t cycles = table->status().cycle_count;
@@ -230,7 +230,7 @@ TEST_F(ModbusTurntableDriver, MoveToSettlesAtTarget) {
   for (const Move mv : {Move{TableAxis::Outer, -45.0, 90.0}, Move{TableAxis::Inner, 400.0, 300.0}, Move{TableAxis::Middle, 12.25, 60.0}}) {
     table->prepare(mv.axis);
     const double target = deg_to_rad(mv.target_deg);
-    table->move_to(mv.axis, target, dps_to_radps(mv.speed_dps));
+    table->move_to(mv.axis, target, dps_to_radps(mv.speed_dps), deg_to_rad(200));
     const TurntableStatus s = wait_status([&](const TurntableStatus& st) { return st.axis(mv.axis).in_position; });
     const auto& a = s.axis(mv.axis);
     EXPECT_NEAR(a.position_rad, target, kInPositionWindow_rad) << rad_to_deg(a.position_rad) << "°";
@@ -242,9 +242,37 @@ TEST_F(ModbusTurntableDriver, MoveToSettlesAtTarget) {
     EXPECT_NEAR(a.position_rad, emu->axis_truth(idx(mv.axis)).position_rad, deg_to_rad(2e-6));
   }
   // A move needs a speed.
-  EXPECT_NE(device_error_of([&] { table->move_to(TableAxis::Outer, 0.0, 0.0); }).find("positive rate"), std::string::npos);
+  EXPECT_NE(device_error_of([&] { table->move_to(TableAxis::Outer, 0.0, 0.0, deg_to_rad(100)); }).find("positive rate"), std::string::npos);
 }
 
+
+TEST_F(ModbusTurntableDriver, MoveToChecksSoftLimitsAndSendsTheAccelerationLimit) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  table->connect();
+  table->prepare(TableAxis::Outer);
+  // Soft limits set on the table after connect: read before the move.
+  raw().write_f32(c3::axis_base(3) + c3::HR_SOFT_LIMIT_LO, -10.0f);
+  raw().write_f32(c3::axis_base(3) + c3::HR_SOFT_LIMIT_HI, 10.0f);
+  const std::uint16_t seq0 = raw().hr(c3::HR_CMD_SEQ);
+  const std::string msg = device_error_of([&] { table->move_to(TableAxis::Outer, deg_to_rad(30), dps_to_radps(50), deg_to_rad(100)); });
+  EXPECT_NE(msg.find("outer axis: target 30.000000° is outside the soft limits -10.000000° … 10.000000°"), std::string::npos) << msg;
+  EXPECT_EQ(raw().hr(c3::HR_CMD_SEQ), seq0);  // nothing was sent
+  EXPECT_NE(device_error_of([&] { table->move_to(TableAxis::Outer, deg_to_rad(5), dps_to_radps(50), 0.0); }).find("acceleration limit must be positive"),
+            std::string::npos);
+
+  // Inside the limits: the acceleration limit reaches the table, and the axis keeps to it.
+  table->move_to(TableAxis::Outer, deg_to_rad(8), dps_to_radps(100), deg_to_rad(40));
+  EXPECT_FLOAT_EQ(raw().hr_f32(c3::axis_base(3) + c3::HR_ACCEL_LIMIT), 40.0f);
+  double peak_accel_dps2 = 0;
+  const TurntableStatus s = wait_status([&](const TurntableStatus& st) {
+    peak_accel_dps2 = std::max(peak_accel_dps2, std::abs(rad_to_deg(st.axis(TableAxis::Outer).accel_radps2)));
+    return st.axis(TableAxis::Outer).in_position;
+  });
+  EXPECT_NEAR(rad_to_deg(s.axis(TableAxis::Outer).position_rad), 8.0, rad_to_deg(kInPositionWindow_rad));
+  EXPECT_GT(peak_accel_dps2, 0.0);
+  EXPECT_LE(peak_accel_dps2, 40.0 * 1.01);
+  table->stop_all();
+}
 TEST_F(ModbusTurntableDriver, StopAllLeavesAllAxesAtRest) {
   ASSERT_NO_FATAL_FAILURE(start());
   table->connect();
@@ -294,7 +322,7 @@ TEST_F(ModbusTurntableDriver, RateAboveLimitRefusedBeforeAnythingIsSent) {
   EXPECT_EQ(msg, table->name() + ": inner axis: requested rate 401.000 °/s exceeds the table's rate limit of 400.000 °/s");
   msg = device_error_of([&] { table->run_rate(TableAxis::Middle, dps_to_radps(-251), deg_to_rad(100)); });
   EXPECT_NE(msg.find("middle axis: requested rate -251.000 °/s exceeds the table's rate limit of 250.000 °/s"), std::string::npos) << msg;
-  msg = device_error_of([&] { table->move_to(TableAxis::Outer, deg_to_rad(30), dps_to_radps(181)); });
+  msg = device_error_of([&] { table->move_to(TableAxis::Outer, deg_to_rad(30), dps_to_radps(181), deg_to_rad(100)); });
   EXPECT_NE(msg.find("outer axis: requested rate 181.000 °/s exceeds the table's rate limit of 180.000 °/s"), std::string::npos) << msg;
   msg = device_error_of([&] { table->run_rate(TableAxis::Inner, std::nan(""), deg_to_rad(100)); });
   EXPECT_NE(msg.find("not a number"), std::string::npos) << msg;
@@ -313,11 +341,14 @@ TEST_F(ModbusTurntableDriver, RateAboveLimitRefusedBeforeAnythingIsSent) {
   TurntableStatus s = wait_status([](const TurntableStatus& st) { return st.axis(TableAxis::Inner).at_rate; });
   EXPECT_NEAR(radps_to_dps(s.axis(TableAxis::Inner).rate_radps), 400.0, 0.01);
 
-  // A limit lowered on the table itself: the table refuses, and the driver says why.
+  // A limit lowered on the table itself since connect: the driver reads it
+  // before the move and refuses without sending anything.
   raw().write_f32(c3::axis_base(1) + c3::HR_RATE_LIMIT, 100.0f);
+  const std::uint16_t seq1 = raw().hr(c3::HR_CMD_SEQ);
   msg = device_error_of([&] { table->run_rate(TableAxis::Inner, dps_to_radps(150), deg_to_rad(1000)); });
-  EXPECT_NE(msg.find("refused by the table: a limit was exceeded"), std::string::npos) << msg;
-  EXPECT_EQ(raw().ir(c3::IR_CMD_RESULT), c3::LimitExceeded);
+  EXPECT_NE(msg.find("inner axis: requested rate 150.000 °/s exceeds the table's rate limit of 100.000 °/s"), std::string::npos) << msg;
+  EXPECT_EQ(raw().hr(c3::HR_CMD_SEQ), seq1);
+  EXPECT_NEAR(radps_to_dps(table->rate_limit_radps(TableAxis::Inner)), 100.0, 1e-4);
   // The refused command left the running axis as it was.
   EXPECT_NEAR(radps_to_dps(emu->axis_truth(0).rate_radps), 400.0, 0.01);
   table->stop_all();
@@ -337,7 +368,7 @@ TEST_F(ModbusTurntableDriver, DroppedLinkIsLatchedAsLinkLostAndCommandsRefused) 
   EXPECT_NE(lost.find(table->name() + ": link lost after 3 failed polls ("), std::string::npos) << lost;
   EXPECT_NE(lost.find("reconnect()"), std::string::npos) << lost;
   EXPECT_NE(device_error_of([&] { table->run_rate(TableAxis::Inner, dps_to_radps(10), deg_to_rad(100)); }).find("link lost"), std::string::npos);
-  EXPECT_NE(device_error_of([&] { table->move_to(TableAxis::Inner, 0.0, dps_to_radps(10)); }).find("link lost"), std::string::npos);
+  EXPECT_NE(device_error_of([&] { table->move_to(TableAxis::Inner, 0.0, dps_to_radps(10), deg_to_rad(100)); }).find("link lost"), std::string::npos);
   EXPECT_NE(device_error_of([&] { table->prepare(TableAxis::Inner); }).find("link lost"), std::string::npos);
 
   // The table side owns safety: a dropped connection while moving brakes every axis.
@@ -432,7 +463,7 @@ TEST_F(ModbusTurntableDriver, ReconnectSendsStopFirst) {
   EXPECT_FALSE(s.watchdog_tripped);
   EXPECT_FALSE(raw().ir(c3::IR_GLOBAL_STATUS) & c3::WatchdogTripped);
   EXPECT_TRUE(s.axis(TableAxis::Inner).enabled);
-  EXPECT_EQ(raw().hr(c3::HR_WATCHDOG_MS), 1000) << "the driver's watchdog setting is restored after STOP";
+  EXPECT_EQ(raw().hr(c3::HR_WATCHDOG_MS), 500) << "the driver's watchdog setting is restored after STOP";
   // And the driver is fully usable again.
   table->run_rate(TableAxis::Inner, dps_to_radps(30), deg_to_rad(300));
   wait_status([](const TurntableStatus& st) { return st.axis(TableAxis::Inner).at_rate; });
@@ -505,3 +536,86 @@ TEST_F(ModbusTurntableDriver, TableSafeGuardStopsTableEvenAfterLinkLost) {
 }
 
 }  // namespace
+
+// ───────────── every table fault while turning: at rest within 1 s of detection ─────────────
+//
+// A procedure step turns the table under a TableSafeGuard and polls the driver;
+// when the driver reports the fault (link lost, e-stop, watchdog) the step throws
+// and the guard stops the table. Where no STOP can get through (exception or
+// corrupt replies, stalled or dropped link) the table's own watchdog stops it.
+// Either way every axis must be at rest within one second (wall clock) of the
+// step seeing the fault, and the step's error must name the turntable and the fault.
+
+enum class Injected { Drop, Stall, Exception, Corrupt, SoftEStop, HardwareEStop, WatchdogExpiry };
+
+struct FaultCase {
+  Injected fault;
+  const char* name;
+  const char* message_part;  ///< what the step's error must say
+};
+
+class TurntableFaultWhileTurning : public ModbusTurntableDriver, public ::testing::WithParamInterface<FaultCase> {};
+
+TEST_P(TurntableFaultWhileTurning, StepFailsNamingTheFaultAndTheTableRestsWithinOneSecond) {
+  const FaultCase fc = GetParam();
+  // A short response timeout so that stalled replies are detected in ~1 s.
+  ASSERT_NO_FATAL_FAILURE(start({}, driver_config(fc.fault == Injected::Stall ? 300 : 1000)));
+  table->connect();
+  table->prepare(TableAxis::Inner);
+  table->prepare(TableAxis::Outer);
+
+  std::string step_error;
+  std::chrono::steady_clock::time_point detected{};
+  try {
+    TableSafeGuard guard(*table);
+    table->run_rate(TableAxis::Inner, dps_to_radps(100), deg_to_rad(1000));
+    table->run_rate(TableAxis::Outer, dps_to_radps(-60), deg_to_rad(300));
+    wait_status([](const TurntableStatus& st) { return st.axis(TableAxis::Inner).at_rate && st.axis(TableAxis::Outer).at_rate; });
+    ASSERT_FALSE(emu->at_rest_since().has_value());
+
+    switch (fc.fault) {
+      case Injected::Drop: emu->inject(TableFault::DropConnections); break;
+      case Injected::Stall: emu->inject(TableFault::StallReplies); break;
+      case Injected::Exception: emu->inject(TableFault::ModbusException); break;
+      case Injected::Corrupt: emu->inject(TableFault::CorruptReplies); break;
+      case Injected::SoftEStop: emu->inject(TableFault::SoftEStop); break;
+      case Injected::HardwareEStop: emu->inject(TableFault::HardwareEStop); break;
+      case Injected::WatchdogExpiry: emu->inject(TableFault::WatchdogExpiry); break;
+    }
+    // The step's loop: what a procedure does between samples.
+    const auto deadline = std::chrono::steady_clock::now() + 20s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const TurntableStatus s = table->status();  // throws DeviceError once the link is lost
+      if (s.estop) throw DeviceError(table->name(), "e-stop is active");
+      if (s.watchdog_tripped) throw DeviceError(table->name(), "the table's watchdog tripped");
+      std::this_thread::sleep_for(2ms);
+    }
+    FAIL() << "the driver never reported the fault";
+  } catch (const DeviceError& e) {
+    detected = std::chrono::steady_clock::now();
+    step_error = e.what();
+  }
+  EXPECT_EQ(step_error.rfind(table->name(), 0), 0u) << step_error;  // the device first
+  EXPECT_NE(step_error.find(fc.message_part), std::string::npos) << step_error;
+
+  ASSERT_TRUE(wait_for([&] { return emu->at_rest_since().has_value(); }, 5000ms)) << "the table never came to rest";
+  const auto rest = *emu->at_rest_since();
+  const double after_detection_s = std::chrono::duration<double>(rest - detected).count();
+  EXPECT_LE(after_detection_s, 1.0) << "the table came to rest " << after_detection_s << " s after the step saw the fault";
+  EXPECT_TRUE(truth_at_rest());
+  RecordProperty("rest_after_detection_s", std::to_string(after_detection_s));
+  emu->clear(TableFault::StallReplies);
+  emu->clear(TableFault::ModbusException);
+  emu->clear(TableFault::CorruptReplies);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EveryFault, TurntableFaultWhileTurning,
+    ::testing::Values(FaultCase{Injected::Drop, "DroppedConnection", "link lost"},
+                      FaultCase{Injected::Stall, "StalledReplies", "link lost"},
+                      FaultCase{Injected::Exception, "ModbusException", "link lost"},
+                      FaultCase{Injected::Corrupt, "CorruptReplies", "link lost"},
+                      FaultCase{Injected::SoftEStop, "SoftEStop", "e-stop"},
+                      FaultCase{Injected::HardwareEStop, "HardwareEStop", "e-stop"},
+                      FaultCase{Injected::WatchdogExpiry, "WatchdogExpiry", "watchdog"}),
+    [](const ::testing::TestParamInfo<FaultCase>& i) { return std::string(i.param.name); });

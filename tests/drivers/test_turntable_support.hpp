@@ -75,6 +75,11 @@ class RawClient {
     if (modbus_read_registers(ctx_, addr, 1, &v) != 1) throw std::runtime_error(std::string("raw client: read HR failed: ") + modbus_strerror(errno));
     return v;
   }
+  float hr_f32(int addr) {
+    std::uint16_t v[2];
+    if (modbus_read_registers(ctx_, addr, 2, v) != 2) throw std::runtime_error(std::string("raw client: read HR failed: ") + modbus_strerror(errno));
+    return c3::decode_f32(v, c3::WordOrder::ABCD);
+  }
   void write(int addr, std::uint16_t v) {
     if (modbus_write_register(ctx_, addr, v) != 1) throw std::runtime_error(std::string("raw client: write failed: ") + modbus_strerror(errno));
   }

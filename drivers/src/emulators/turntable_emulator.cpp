@@ -24,6 +24,7 @@
 #include <cmath>
 #include <cstring>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <thread>
@@ -131,6 +132,9 @@ struct TurntableEmulator::Impl {
   int bound_port = 0;
 
   std::atomic<bool> running{false}, stop_requested{false}, stall{false}, exceptions{false}, drop_requested{false};
+  std::atomic<bool> corrupt{false};
+  /// Wall time of the first physics step with every axis at rest; empty while one moves (under mutex).
+  std::optional<WallClock::time_point> rest_since = WallClock::now();
   std::thread server_thread, physics_thread;
   std::atomic<int> server_waiting{0};  ///< the server thread wants `mutex` (physics lets it in)
 
@@ -574,6 +578,9 @@ struct TurntableEmulator::Impl {
             motions.push_back(pm);
           }
         }
+        const bool rest = std::all_of(axes.begin(), axes.end(), [](const AxisModel& a) { return a.rate_radps == 0.0; });
+        if (!rest) rest_since.reset();
+        else if (!rest_since) rest_since = WallClock::now();
       }
       for (const auto& pm : motions)
         for (const auto& h : handlers) h(pm);
@@ -605,6 +612,12 @@ struct TurntableEmulator::Impl {
     if (n < 0) return false;   // closed by the peer, or a broken frame
     if (stall) return true;    // swallow it: the client times out
     if (exceptions) return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_SLAVE_OR_SERVER_FAILURE) >= 0;
+    if (corrupt) {
+      // A frame that is whole (its MBAP length is right, so the stream stays in step)
+      // but answers another transaction, with a byte count that fits no request.
+      const std::uint8_t r[9] = {query[0], static_cast<std::uint8_t>(query[1] + 1), 0, 0, 0, 3, query[6], query[7], 0xFF};
+      return ::send(fd, r, sizeof r, MSG_NOSIGNAL) == static_cast<ssize_t>(sizeof r);
+    }
     ++server_waiting;
     std::lock_guard lock(mutex);
     --server_waiting;
@@ -781,6 +794,7 @@ void TurntableEmulator::inject(TableFault f) {
       break;
     case TableFault::StallReplies: impl_->stall = true; break;
     case TableFault::ModbusException: impl_->exceptions = true; break;
+    case TableFault::CorruptReplies: impl_->corrupt = true; break;
     case TableFault::SoftEStop: {
       std::lock_guard lock(impl_->mutex);
       impl_->enter_soft_estop();
@@ -792,6 +806,11 @@ void TurntableEmulator::inject(TableFault f) {
       impl_->stop_all_axes(true);
       break;
     }
+    case TableFault::WatchdogExpiry: {
+      std::lock_guard lock(impl_->mutex);
+      impl_->trip_watchdog();  // as if the heartbeat had been late: latched until ResetFaults
+      break;
+    }
   }
 }
 
@@ -800,6 +819,8 @@ void TurntableEmulator::clear(TableFault f) {
     case TableFault::DropConnections: break;  // a one-shot event: nothing stays active
     case TableFault::StallReplies: impl_->stall = false; break;
     case TableFault::ModbusException: impl_->exceptions = false; break;
+    case TableFault::CorruptReplies: impl_->corrupt = false; break;
+    case TableFault::WatchdogExpiry: break;  // latched in the table: reset with GLOBAL_CMD 5
     case TableFault::SoftEStop: {
       std::lock_guard lock(impl_->mutex);
       impl_->soft_estop = false;
@@ -819,6 +840,11 @@ TurntableEmulator::AxisTruth TurntableEmulator::axis_truth(int axis_index_0_inne
   std::lock_guard lock(impl_->mutex);
   const AxisModel& a = impl_->axes[axis_index_0_inner];
   return {a.pos_rad, a.rate_radps};
+}
+
+std::optional<std::chrono::steady_clock::time_point> TurntableEmulator::at_rest_since() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->rest_since;
 }
 
 }  // namespace navcal::drivers::emulators

@@ -6,6 +6,7 @@
 #include <istream>
 #include <iterator>
 #include <map>
+#include <ostream>
 #include <optional>
 #include <sstream>
 #include <system_error>
@@ -187,6 +188,60 @@ std::vector<core::TurntableRow> read_turntable_record(std::istream& in, std::str
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw TurntableRecordError(std::string(source), 0, "", "read error");
   return parse_turntable_record(text, source, options);
+}
+
+
+namespace {
+
+/// Shortest round-trip form of a double.
+void put_number(std::string& line, double v) {
+  std::array<char, 32> buf{};
+  const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  line.append(buf.data(), r.ptr);
+}
+
+}  // namespace
+
+std::string turntable_record_header() {
+  std::string h;
+  for (const auto name : kTurntableRecordColumns) {
+    if (!h.empty()) h += ',';
+    h += name;
+  }
+  return h;
+}
+
+std::string format_turntable_row(const core::TurntableRow& r) {
+  if (r.step.empty() || r.step.find_first_of(",\r\n") != std::string::npos)
+    throw std::invalid_argument("turntable record: a step name must be non-empty and hold no comma or line break, got '" + r.step + "'");
+  std::string line;
+  line.reserve(160);
+  put_number(line, r.time_s);
+  line += ',';
+  line += r.step;
+  line += ',';
+  line += core::to_string(r.test);
+  line += ',';
+  line += core::to_string(r.orientation);
+  line += ',';
+  put_number(line, core::rad_to_deg(r.heading_rad));
+  line += ',';
+  put_number(line, core::radps_to_dps(r.rate_radps));
+  for (int i = 0; i < 3; ++i) {
+    line += ',';
+    put_number(line, core::radps_to_dps(r.gyro_radps[i]));
+  }
+  for (int i = 0; i < 3; ++i) {
+    line += ',';
+    put_number(line, r.accel_mps2[i]);
+  }
+  line += '\n';
+  return line;
+}
+
+void write_turntable_record(std::ostream& out, std::span<const core::TurntableRow> rows) {
+  out << turntable_record_header() << '\n';
+  for (const auto& r : rows) out << format_turntable_row(r);
 }
 
 }  // namespace navcal::drivers::formats

@@ -36,7 +36,7 @@ class ModbusTurntable final : public Turntable {
   TurntableStatus status() const override;
   void prepare(TableAxis axis) override;
   void run_rate(TableAxis axis, double rate_radps, double accel_radps2) override;
-  void move_to(TableAxis axis, double position_rad, double rate_radps) override;
+  void move_to(TableAxis axis, double position_rad, double rate_radps, double accel_radps2) override;
   void stop_all() noexcept override;
   double rate_limit_radps(TableAxis axis) const override;
 

@@ -61,11 +61,14 @@ class Turntable {
 
   /// Close the interlock, reset faults, enable an axis. Throw DeviceError on refusal.
   virtual void prepare(TableAxis axis) = 0;
-  /// Rate mode at `rate_radps` with acceleration limit `accel_radps2`. Checks the
-  /// axis' rate limit (§6.3.1: inner 400, middle 250, outer 180 °/s) first.
+  /// Rate mode at `rate_radps` with acceleration limit `accel_radps2`. Reads the
+  /// axis' rate limit from the table (§6.3.1: inner 400, middle 250, outer 180 °/s)
+  /// and checks the rate and the table's state before anything is sent.
   virtual void run_rate(TableAxis axis, double rate_radps, double accel_radps2) = 0;
-  /// Position mode to `position_rad` at up to `rate_radps`.
-  virtual void move_to(TableAxis axis, double position_rad, double rate_radps) = 0;
+  /// Position mode to `position_rad` at up to `rate_radps`, accelerating at up to
+  /// `accel_radps2`. Reads the rate and soft position limits from the table and
+  /// checks them and the table's state before anything is sent.
+  virtual void move_to(TableAxis axis, double position_rad, double rate_radps, double accel_radps2) = 0;
   /// Decelerate every axis to rest. Never throws; safe to call on any path.
   virtual void stop_all() noexcept = 0;
 

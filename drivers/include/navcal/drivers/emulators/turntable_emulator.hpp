@@ -9,8 +9,10 @@
 // rotations right-handed about ENU "up"/"east" axes, so with middle = 0 both the
 // inner and the outer axis are vertical and a positive rate is counter-clockwise
 // seen from above.
+#include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "navcal/drivers/emulators/plate_motion.hpp"
@@ -37,8 +39,10 @@ enum class TableFault {
   DropConnections,  ///< close every client socket now
   StallReplies,     ///< stop answering requests (until cleared)
   ModbusException,  ///< answer the next requests with SERVER_DEVICE_FAILURE (until cleared)
+  CorruptReplies,   ///< answer with whole frames for the wrong transaction (until cleared)
   SoftEStop,        ///< as if GLOBAL_CMD 4 had been written
   HardwareEStop,    ///< the e-stop circuit opens (until cleared)
+  WatchdogExpiry,   ///< the heartbeat watchdog trips now, as if the client's heartbeat were late (latched)
 };
 
 class TurntableEmulator {
@@ -63,6 +67,9 @@ class TurntableEmulator {
   /// Snapshot for tests and the station's status: per-axis actual position [rad] and rate [rad/s].
   struct AxisTruth { double position_rad, rate_radps; };
   AxisTruth axis_truth(int axis_index_0_inner) const;
+  /// Host steady time since which every axis has been at rest (rate exactly 0);
+  /// empty while any axis turns. Lets a test time how soon the table stopped.
+  std::optional<std::chrono::steady_clock::time_point> at_rest_since() const;
 
  private:
   struct Impl;

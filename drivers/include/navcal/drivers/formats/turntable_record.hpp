@@ -23,6 +23,7 @@
 #include <cstddef>
 #include <functional>
 #include <iosfwd>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -66,5 +67,15 @@ std::vector<core::TurntableRow> parse_turntable_record(std::string_view text, st
 /// Reads the stream to its end, then parses it as above.
 std::vector<core::TurntableRow> read_turntable_record(std::istream& in, std::string_view source,
                                                       const TurntableRecordReadOptions& options = {});
+
+/// The header line (the twelve column names, comma-separated, no terminator).
+std::string turntable_record_header();
+/// One row as a CSV line ending in "\n", numbers in their shortest round-trip
+/// form (parse_turntable_record gives back the same doubles, up to the degree
+/// conversions). The step name must not contain a comma or a line break
+/// (std::invalid_argument otherwise).
+std::string format_turntable_row(const core::TurntableRow& row);
+/// The header and every row.
+void write_turntable_record(std::ostream& out, std::span<const core::TurntableRow> rows);
 
 }  // namespace navcal::drivers::formats
