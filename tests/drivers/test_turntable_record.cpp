@@ -2,8 +2,10 @@
 // header name, edge units to SI, and all-or-nothing errors naming line and column.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "navcal/core/units.hpp"
 #include "navcal/drivers/formats/turntable_record.hpp"
@@ -97,4 +99,35 @@ TEST(TurntableRecord, EmptyRecordAndStream) {
   EXPECT_TRUE(parse_turntable_record(kHeader, "R.csv").empty());
   std::istringstream in(std::string(kHeader) + "0,s,rate,+z,0,10,1,0,0,0,0,9.8\n");
   EXPECT_EQ(drivers::formats::read_turntable_record(in, "R.csv").size(), 1u);
+}
+
+TEST(TurntableRecord, WrittenRecordParsesBackToTheSameRows) {
+  std::vector<core::TurntableRow> rows;
+  rows.push_back({0.005, "four-0", core::TurntableTest::FourPosition, core::AxisUp::PlusZ, core::deg_to_rad(90.0), 0.0,
+                  Eigen::Vector3d(1.234567890123e-5, -7.3e-6, 6.1e-5), Eigen::Vector3d(0.0123, -0.0049, 9.80123456789)});
+  rows.push_back({0.010, "four-0", core::TurntableTest::FourPosition, core::AxisUp::PlusZ, core::deg_to_rad(90.0), 0.0,
+                  Eigen::Vector3d(1.1e-5, -7.0e-6, 6.0e-5), Eigen::Vector3d(0.0121, -0.0048, 9.8012)});
+  rows.push_back({12.5, "rate-3", core::TurntableTest::Rate, core::AxisUp::MinusY, 0.0, core::dps_to_radps(-100.0),
+                  Eigen::Vector3d(0.0, -1.7453, 0.0), Eigen::Vector3d(0.0, 0.0, 9.8)});
+  std::ostringstream out;
+  drivers::formats::write_turntable_record(out, rows);
+  EXPECT_EQ(out.str().substr(0, out.str().find('\n')), drivers::formats::turntable_record_header());
+  const auto back = parse_turntable_record(out.str(), "written.csv");
+  ASSERT_EQ(back.size(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(back[i].time_s, rows[i].time_s);
+    EXPECT_EQ(back[i].step, rows[i].step);
+    EXPECT_EQ(back[i].test, rows[i].test);
+    EXPECT_EQ(back[i].orientation, rows[i].orientation);
+    // Degrees at the edge: equal to a few ulps of the radian values.
+    EXPECT_NEAR(back[i].heading_rad, rows[i].heading_rad, 1e-15);
+    EXPECT_NEAR(back[i].rate_radps, rows[i].rate_radps, 1e-15);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(back[i].gyro_radps[k], rows[i].gyro_radps[k], 4e-16 * std::max(1.0, std::abs(rows[i].gyro_radps[k])));
+      EXPECT_EQ(back[i].accel_mps2[k], rows[i].accel_mps2[k]);  // written as is: exact
+    }
+  }
+  core::TurntableRow bad = rows[0];
+  bad.step = "four,0";
+  EXPECT_THROW(drivers::formats::format_turntable_row(bad), std::invalid_argument);
 }
