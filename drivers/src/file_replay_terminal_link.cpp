@@ -24,24 +24,34 @@ struct FileReplayTerminalLink::Impl {
   detail::TerminalStream stream;
 
   explicit Impl(FileReplayTerminalLinkConfig c)
-      : cfg(std::move(c)), name("terminal replay " + cfg.path), stream(name, cfg.max_line, cfg.queue_capacity) {}
+      : cfg(std::move(c)), name("terminal replay " + cfg.path), stream(name, cfg.max_line, cfg.queue_capacity, cfg.gpfpd_status) {}
 
   // Pacing state of one pass.
   bool anchored = false;
   core::GpsTimeNs anchor_device = 0, last_device = 0;
   std::chrono::steady_clock::time_point anchor_host;
-  std::uint64_t delivered = 0;
+  std::uint64_t delivered = 0, delivered_nav = 0;
 
-  // Waits for `s`'s due time, then queues it. False when the stream ended
-  // meanwhile (close()).
-  bool play(const core::ImuSample& s) {
+  void count(const core::ImuSample&) { ++delivered; }
+  void count(const core::NavEpoch&) { ++delivered_nav; }
+  // "12 samples", or "12 samples and 3 navigation epochs" when the file had some.
+  std::string delivered_text() const {
+    std::string s = std::to_string(delivered) + " samples";
+    if (delivered_nav > 0) s += " and " + std::to_string(delivered_nav) + " navigation epochs";
+    return s;
+  }
+
+  // Waits for the due time of device time tag `t`, then queues `item` (a
+  // sample or an epoch: both kinds share one timeline). False when the stream
+  // ended meanwhile (close()).
+  template <class Item>
+  bool play(core::GpsTimeNs t, const Item& item) {
     using namespace std::chrono;
     if (cfg.speed == 0.0) {
-      if (!stream.deliver(s, detail::TerminalStream::WhenFull::Wait)) return false;
-      ++delivered;
+      if (!stream.deliver(item, detail::TerminalStream::WhenFull::Wait)) return false;
+      count(item);
       return true;
     }
-    const core::GpsTimeNs t = s.device_time_ns;
     const std::int64_t max_gap_ns = cfg.max_gap_ms * 1'000'000;
     if (!anchored || t < last_device || t - last_device > max_gap_ns) {
       anchored = true;
@@ -52,8 +62,8 @@ struct FileReplayTerminalLink::Impl {
     const duration<double, std::nano> offset(static_cast<double>(t - anchor_device) / cfg.speed);
     const auto due = anchor_host + duration_cast<steady_clock::duration>(offset);
     if (due > steady_clock::now() && !stream.wait_until(due)) return false;
-    if (!stream.deliver(s, detail::TerminalStream::WhenFull::DropOldest)) return false;
-    ++delivered;
+    if (!stream.deliver(item, detail::TerminalStream::WhenFull::DropOldest)) return false;
+    count(item);
     return true;
   }
 
@@ -61,25 +71,28 @@ struct FileReplayTerminalLink::Impl {
     std::vector<char> buf(64 * 1024);
     bool stopped = false;
     auto on_sample = [&](const core::ImuSample& s) {
-      if (!stopped && !play(s)) stopped = true;
+      if (!stopped && !play(s.device_time_ns, s)) stopped = true;
+    };
+    auto on_nav = [&](const core::NavEpoch& e) {
+      if (!stopped && !play(e.t, e)) stopped = true;
     };
     while (!stopped) {
       in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
       const auto n = static_cast<std::size_t>(in.gcount());
       if (n > 0) {
         stream.count_bytes(n);
-        stream.frame(std::string_view(buf.data(), n), on_sample);
+        stream.frame(std::string_view(buf.data(), n), on_sample, on_nav);
       }
       if (!in) break;  // end of file, or a read error (below)
     }
     if (stopped) return;  // closed by the station: that reason is already set
     if (in.bad()) {
-      stream.end("replay failed (read error after " + std::to_string(delivered) + " samples: " + std::strerror(errno) + ")");
+      stream.end("replay failed (read error after " + delivered_text() + ": " + std::strerror(errno) + ")");
       return;
     }
-    stream.finish(on_sample);  // a last line without a newline
+    stream.finish(on_sample, on_nav);  // a last line without a newline
     if (stopped) return;
-    stream.end("replay ended (end of file after " + std::to_string(delivered) + " samples)");
+    stream.end("replay ended (end of file after " + delivered_text() + ")");
   }
 
   void join_player() {
@@ -109,6 +122,7 @@ void FileReplayTerminalLink::open() {
   }
   d.anchored = false;
   d.delivered = 0;
+  d.delivered_nav = 0;
   d.stream.begin();
   d.player = std::thread([&d] { d.run(); });
 }
@@ -123,6 +137,10 @@ void FileReplayTerminalLink::close() noexcept {
 
 std::optional<core::ImuSample> FileReplayTerminalLink::next_imu(std::chrono::milliseconds timeout) {
   return impl_->stream.next(timeout);
+}
+
+std::optional<core::NavEpoch> FileReplayTerminalLink::next_nav(std::chrono::milliseconds timeout) {
+  return impl_->stream.next_nav(timeout);
 }
 
 void FileReplayTerminalLink::discard_pending() { impl_->stream.discard(); }

@@ -49,7 +49,7 @@ struct SerialTerminalLink::Impl {
   detail::TerminalStream stream;
 
   explicit Impl(SerialTerminalLinkConfig c)
-      : cfg(std::move(c)), name("terminal " + cfg.device), stream(name, cfg.max_line, cfg.queue_capacity) {}
+      : cfg(std::move(c)), name("terminal " + cfg.device), stream(name, cfg.max_line, cfg.queue_capacity, cfg.gpfpd_status) {}
 
   void start_read() {
     port.async_read_some(asio::buffer(rx), [this](const boost::system::error_code& ec, std::size_t n) { on_read(ec, n); });
@@ -138,6 +138,10 @@ void SerialTerminalLink::close() noexcept {
 
 std::optional<core::ImuSample> SerialTerminalLink::next_imu(std::chrono::milliseconds timeout) {
   return impl_->stream.next(timeout);
+}
+
+std::optional<core::NavEpoch> SerialTerminalLink::next_nav(std::chrono::milliseconds timeout) {
+  return impl_->stream.next_nav(timeout);
 }
 
 void SerialTerminalLink::discard_pending() { impl_->stream.discard(); }

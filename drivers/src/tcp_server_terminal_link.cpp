@@ -64,7 +64,7 @@ struct TcpServerTerminalLink::Impl {
   detail::TerminalStream stream;
 
   explicit Impl(TcpServerTerminalLinkConfig c)
-      : cfg(std::move(c)), stream(server_name(cfg.host, cfg.port), cfg.max_line, cfg.queue_capacity) {}
+      : cfg(std::move(c)), stream(server_name(cfg.host, cfg.port), cfg.max_line, cfg.queue_capacity, cfg.gpfpd_status) {}
 
   void start_accept() {
     if (accepting || !want_accept || !acceptor.is_open()) return;
@@ -235,6 +235,10 @@ void TcpServerTerminalLink::close() noexcept {
 
 std::optional<core::ImuSample> TcpServerTerminalLink::next_imu(std::chrono::milliseconds timeout) {
   return impl_->stream.next(timeout);
+}
+
+std::optional<core::NavEpoch> TcpServerTerminalLink::next_nav(std::chrono::milliseconds timeout) {
+  return impl_->stream.next_nav(timeout);
 }
 
 void TcpServerTerminalLink::discard_pending() { impl_->stream.discard(); }

@@ -33,7 +33,7 @@ struct TcpTerminalLink::Impl {
   explicit Impl(TcpTerminalLinkConfig c)
       : cfg(std::move(c)),
         name("terminal " + cfg.host + ":" + std::to_string(cfg.port)),
-        stream(name, cfg.max_line, cfg.queue_capacity) {}
+        stream(name, cfg.max_line, cfg.queue_capacity, cfg.gpfpd_status) {}
 
   void start_read() {
     socket.async_read_some(asio::buffer(rx), [this](const boost::system::error_code& ec, std::size_t n) { on_read(ec, n); });
@@ -132,6 +132,10 @@ void TcpTerminalLink::close() noexcept {
 
 std::optional<core::ImuSample> TcpTerminalLink::next_imu(std::chrono::milliseconds timeout) {
   return impl_->stream.next(timeout);
+}
+
+std::optional<core::NavEpoch> TcpTerminalLink::next_nav(std::chrono::milliseconds timeout) {
+  return impl_->stream.next_nav(timeout);
 }
 
 void TcpTerminalLink::discard_pending() { impl_->stream.discard(); }

@@ -1,6 +1,7 @@
 #include "terminal_stream.hpp"
 
 #include "navcal/drivers/device_error.hpp"
+#include "navcal/drivers/formats/novatel.hpp"
 
 namespace navcal::drivers::detail {
 
@@ -13,10 +14,57 @@ std::int64_t now_ns(std::chrono::system_clock::time_point t) {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
 }
 
+ParsedLine rejected(formats::ParseError e) {
+  ParsedLine p;
+  p.error = e;
+  return p;
+}
+
 }  // namespace
 
-TerminalStream::TerminalStream(std::string name, std::size_t max_line, std::size_t queue_capacity)
-    : max_line_(max_line), queue_capacity_(queue_capacity), framer_(max_line), name_(std::move(name)) {}
+ParsedLine parse_terminal_line(std::string_view line, const formats::GpfpdStatusMap& status_map) {
+  using formats::ParseError;
+  ParsedLine p;
+  if (!line.empty() && line.front() == '#') {
+    const auto log = formats::check_novatel(line);
+    if (!log) return rejected(log.fault.error);
+    if (log->name != "INSPVAXA") return rejected(ParseError::WrongSentence);
+    auto e = formats::parse_inspvax(*log);
+    if (!e) return rejected(e.fault.error);
+    p.kind = ParsedLine::Kind::Nav;
+    p.nav = *e;
+    return p;
+  }
+  const auto imu = [&](const formats::GtimuParse& r) {
+    if (!r.sample) return rejected(r.error);
+    p.kind = ParsedLine::Kind::Imu;
+    p.imu = *r.sample;
+    return p;
+  };
+  // The high-rate sentence first, checked once (parse_gtimu checks the frame itself).
+  if (line.substr(0, 7) == "$GTIMU,") return imu(formats::parse_gtimu(line));
+  const formats::Checked c = formats::check_nmea(line);
+  if (c.error != ParseError::None) return rejected(c.error);
+  switch (formats::nmea_sentence_type(c.body)) {
+    case formats::NmeaSentence::Gtimu: return imu(formats::parse_gtimu(line));  // "$GTIMU" without fields
+    case formats::NmeaSentence::Gpfpd: {  // any talker "xxFPD": only "GPFPD" parses, others are WrongSentence
+      auto r = formats::parse_gpfpd_body(c.body, status_map);
+      if (!r) return rejected(r.fault.error);
+      p.kind = ParsedLine::Kind::Nav;
+      p.nav = r->epoch;
+      return p;
+    }
+    default: return rejected(ParseError::WrongSentence);
+  }
+}
+
+TerminalStream::TerminalStream(std::string name, std::size_t max_line, std::size_t queue_capacity,
+                               const formats::GpfpdStatusMap& gpfpd_status)
+    : max_line_(max_line),
+      queue_capacity_(queue_capacity),
+      gpfpd_status_(gpfpd_status),
+      framer_(max_line),
+      name_(std::move(name)) {}
 
 std::string TerminalStream::name() const {
   std::lock_guard lk(mu_);
@@ -61,6 +109,22 @@ void TerminalStream::enqueue_locked(const core::ImuSample& s) {
   queue_.push_back(s);
 }
 
+void TerminalStream::enqueue_locked(const core::NavEpoch& e) {
+  ++counters_.lines_ok;
+  ++counters_.nav_lines_ok;
+  if (queue_capacity_ == 0) {
+    ++counters_.dropped_queue_full;
+    ++counters_.nav_dropped_queue_full;
+    return;
+  }
+  if (nav_queue_.size() >= queue_capacity_) {
+    nav_queue_.pop_front();  // as for samples: keep the newest
+    ++counters_.dropped_queue_full;
+    ++counters_.nav_dropped_queue_full;
+  }
+  nav_queue_.push_back(e);
+}
+
 // lines_rejected is the sum of the four rejection counters below; a sample
 // dropped because the queue was full was a good line (lines_ok) and is
 // counted only in dropped_queue_full.
@@ -96,15 +160,20 @@ void TerminalStream::push_bytes(std::string_view bytes) {
   counters_.bytes += bytes.size();
   bool pushed = false;
   framer_.push(bytes, [&](std::string_view line) {
-    auto r = formats::parse_gtimu(line);
-    if (r.sample) {
-      r.sample->host_steady_ns = steady;
-      r.sample->host_system_ns = system;
-      enqueue_locked(*r.sample);
-      pushed = pushed || queue_capacity_ > 0;
-      return;
+    ParsedLine p = parse_terminal_line(line, gpfpd_status_);
+    switch (p.kind) {
+      case ParsedLine::Kind::Imu:
+        p.imu.host_steady_ns = steady;
+        p.imu.host_system_ns = system;
+        enqueue_locked(p.imu);
+        pushed = pushed || queue_capacity_ > 0;
+        break;
+      case ParsedLine::Kind::Nav:
+        enqueue_locked(p.nav);
+        pushed = pushed || queue_capacity_ > 0;
+        break;
+      case ParsedLine::Kind::Rejected: count_rejection_locked(p.error); break;
     }
-    count_rejection_locked(r.error);
   });
   const std::uint64_t ov = framer_.overlong();
   if (ov != framer_overlong_seen_) {
@@ -134,6 +203,18 @@ bool TerminalStream::deliver(core::ImuSample s, WhenFull when_full) {
   return true;
 }
 
+bool TerminalStream::deliver(const core::NavEpoch& e, WhenFull when_full) {
+  {
+    std::unique_lock lk(mu_);
+    if (when_full == WhenFull::Wait && queue_capacity_ > 0)
+      room_cv_.wait(lk, [&] { return nav_queue_.size() < queue_capacity_ || ended_; });
+    if (ended_) return false;
+    enqueue_locked(e);
+  }
+  cv_.notify_all();
+  return true;
+}
+
 bool TerminalStream::wait_until(std::chrono::steady_clock::time_point t) {
   std::unique_lock lk(mu_);
   return !room_cv_.wait_until(lk, t, [&] { return ended_; });
@@ -151,25 +232,33 @@ void TerminalStream::end(const std::string& reason) {
   room_cv_.notify_all();
 }
 
-std::optional<core::ImuSample> TerminalStream::next(std::chrono::milliseconds timeout) {
+template <class T>
+std::optional<T> TerminalStream::next_from(std::deque<T>& q, std::chrono::milliseconds timeout) {
   std::unique_lock lk(mu_);
-  if (!opened_ && queue_.empty()) throw DeviceError(name_, "link is not open (call open() first)");
-  cv_.wait_for(lk, timeout, [&] { return !queue_.empty() || ended_; });
-  if (!queue_.empty()) {
-    core::ImuSample s = queue_.front();
-    queue_.pop_front();
+  if (!opened_ && q.empty()) throw DeviceError(name_, "link is not open (call open() first)");
+  cv_.wait_for(lk, timeout, [&] { return !q.empty() || ended_; });
+  if (!q.empty()) {
+    T v = q.front();
+    q.pop_front();
     lk.unlock();
     room_cv_.notify_all();
-    return s;
+    return v;
   }
   if (ended_) throw DeviceError(name_, end_reason_);
   return std::nullopt;
+}
+
+std::optional<core::ImuSample> TerminalStream::next(std::chrono::milliseconds timeout) { return next_from(queue_, timeout); }
+
+std::optional<core::NavEpoch> TerminalStream::next_nav(std::chrono::milliseconds timeout) {
+  return next_from(nav_queue_, timeout);
 }
 
 void TerminalStream::discard() {
   {
     std::lock_guard lk(mu_);
     queue_.clear();
+    nav_queue_.clear();
   }
   room_cv_.notify_all();
 }

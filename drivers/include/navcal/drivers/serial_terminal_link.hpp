@@ -1,11 +1,12 @@
 #pragma once
 // Terminal output over a serial port (RS-232/RS-422 adapter, USB-serial):
 // 8 data bits, no parity, 1 stop bit, no flow control, read with Boost.Asio
-// (kept out of this header), framed with LineFramer and parsed as $GTIMU —
-// exactly as TcpTerminalLink does.
+// (kept out of this header), framed with LineFramer and parsed as $GTIMU,
+// $GPFPD and #INSPVAXA — exactly as TcpTerminalLink does.
 #include <memory>
 #include <string>
 
+#include "navcal/drivers/formats/nmea0183.hpp"
 #include "navcal/drivers/terminal_link.hpp"
 
 namespace navcal::drivers {
@@ -15,6 +16,8 @@ struct SerialTerminalLinkConfig {
   int baud_rate = 115200;   ///< [bit/s]: 9600, 19200, 38400, 57600, 115200, 230400 or 460800
   std::size_t max_line = 512;
   std::size_t queue_capacity = 1'000'000;  ///< samples held before the oldest are dropped (counted)
+  /// Reads the $GPFPD status byte into NavEpoch::solution (see GpfpdStatusMap).
+  formats::GpfpdStatusMap gpfpd_status = formats::GpfpdStatusMap::defaults();
 };
 
 /// True for the baud rates the link accepts (see SerialTerminalLinkConfig).
@@ -34,6 +37,7 @@ class SerialTerminalLink final : public TerminalLink {
   void open() override;
   void close() noexcept override;
   std::optional<core::ImuSample> next_imu(std::chrono::milliseconds timeout) override;
+  std::optional<core::NavEpoch> next_nav(std::chrono::milliseconds timeout) override;
   void discard_pending() override;
   LinkCounters counters() const override;
 

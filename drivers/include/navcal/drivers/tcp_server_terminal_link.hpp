@@ -1,11 +1,12 @@
 #pragma once
 // Terminal output over TCP with navcal as the server: the terminal (or a
 // serial-to-Ethernet converter in TCP client mode) connects to navcal. Boost.Asio
-// kept out of this header; framed with LineFramer and parsed as $GTIMU, as
-// TcpTerminalLink does.
+// kept out of this header; framed with LineFramer and parsed as $GTIMU,
+// $GPFPD and #INSPVAXA, as TcpTerminalLink does.
 #include <memory>
 #include <string>
 
+#include "navcal/drivers/formats/nmea0183.hpp"
 #include "navcal/drivers/terminal_link.hpp"
 
 namespace navcal::drivers {
@@ -15,6 +16,8 @@ struct TcpServerTerminalLinkConfig {
   int port = 0;                    ///< 0: any free port (see port())
   std::size_t max_line = 512;
   std::size_t queue_capacity = 1'000'000;  ///< samples held before the oldest are dropped (counted)
+  /// Reads the $GPFPD status byte into NavEpoch::solution (see GpfpdStatusMap).
+  formats::GpfpdStatusMap gpfpd_status = formats::GpfpdStatusMap::defaults();
 };
 
 /// One terminal connection at a time. A newer connection REPLACES the current
@@ -39,6 +42,7 @@ class TcpServerTerminalLink final : public TerminalLink {
   void open() override;
   void close() noexcept override;
   std::optional<core::ImuSample> next_imu(std::chrono::milliseconds timeout) override;
+  std::optional<core::NavEpoch> next_nav(std::chrono::milliseconds timeout) override;
   void discard_pending() override;
   LinkCounters counters() const override;
 
