@@ -169,6 +169,8 @@ void TerminalStream::push_bytes(std::string_view bytes) {
         pushed = pushed || queue_capacity_ > 0;
         break;
       case ParsedLine::Kind::Nav:
+        p.nav.host_steady_ns = steady;
+        p.nav.host_system_ns = system;
         enqueue_locked(p.nav);
         pushed = pushed || queue_capacity_ > 0;
         break;
@@ -203,12 +205,14 @@ bool TerminalStream::deliver(core::ImuSample s, WhenFull when_full) {
   return true;
 }
 
-bool TerminalStream::deliver(const core::NavEpoch& e, WhenFull when_full) {
+bool TerminalStream::deliver(core::NavEpoch e, WhenFull when_full) {
   {
     std::unique_lock lk(mu_);
     if (when_full == WhenFull::Wait && queue_capacity_ > 0)
       room_cv_.wait(lk, [&] { return nav_queue_.size() < queue_capacity_ || ended_; });
     if (ended_) return false;
+    e.host_steady_ns = now_ns(std::chrono::steady_clock::now());
+    e.host_system_ns = now_ns(std::chrono::system_clock::now());
     enqueue_locked(e);
   }
   cv_.notify_all();

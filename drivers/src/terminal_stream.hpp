@@ -92,9 +92,9 @@ class TerminalStream {
   /// Stamps `s` with the host times now, counts it (lines_ok) and queues it.
   /// False, without queueing, when the stream has ended (e.g. close()).
   bool deliver(core::ImuSample s, WhenFull when_full);
-  /// The same for a navigation epoch, into the navigation queue (WhenFull::Wait
+  /// The same for a navigation epoch (stamped likewise), into the navigation queue (WhenFull::Wait
   /// waits for room in that queue).
-  bool deliver(const core::NavEpoch& e, WhenFull when_full);
+  bool deliver(core::NavEpoch e, WhenFull when_full);
   /// Sleeps until `t` (steady clock) unless the stream ends first; false if
   /// it ended. Not a busy wait: a condition variable with a deadline.
   bool wait_until(std::chrono::steady_clock::time_point t);

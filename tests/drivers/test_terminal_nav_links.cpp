@@ -196,6 +196,9 @@ std::string expect_drained_then_ended(TerminalLink& link, int n) {
       return {};
     }
     expect_nav(*e, i);
+    // Stamped with the host clocks on arrival, as samples are.
+    EXPECT_GT(e->host_steady_ns, 0);
+    EXPECT_GT(e->host_system_ns, 1'600'000'000'000'000'000LL);  // after 2020
   }
   std::string end;
   try {

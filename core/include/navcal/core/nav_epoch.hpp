@@ -39,6 +39,10 @@ struct NavEpoch {
   NavSolution solution = NavSolution::Unknown;
   int satellites = -1;             ///< used in the solution; -1 when absent
   double pdop = kNaN;
+  /// Host clocks when a link received the epoch (0 when it did not come over a
+  /// link, e.g. read from a file): monotonic ns, and system (UTC) ns since 1970.
+  std::int64_t host_steady_ns = 0;
+  std::int64_t host_system_ns = 0;
 
   bool has_position() const { return lat_rad == lat_rad && lon_rad == lon_rad && height_m == height_m; }
   bool has_velocity() const { return v_enu_mps.allFinite(); }
