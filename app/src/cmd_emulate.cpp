@@ -105,7 +105,10 @@ int emulate_terminal(int argc, char** argv) {
   cfg.seed = seed_flag(f, cfg.seed);
   if (f.count("--rate-hz")) {
     cfg.output_rate_hz = parse_double("--rate-hz", f["--rate-hz"]);
-    if (!(cfg.output_rate_hz >= 1 && cfg.output_rate_hz <= 2000)) throw UsageError("--rate-hz must be within 1…2000");
+    const double hi = drivers::emulators::max_output_rate_hz(cfg.output_format);
+    if (!(cfg.output_rate_hz >= 1 && cfg.output_rate_hz <= hi))
+      throw UsageError("--rate-hz must be within 1…" + std::to_string(static_cast<int>(hi)) + " for " +
+                       std::string(drivers::emulators::to_string(cfg.output_format)) + " output");
   }
   const double lat_deg = f.count("--latitude-deg") ? parse_double("--latitude-deg", f["--latitude-deg"]) : 39.9;
   if (!(std::abs(lat_deg) <= 89.0)) throw UsageError("--latitude-deg must be within ±89°");
@@ -136,7 +139,9 @@ int emulate_terminal(int argc, char** argv) {
     throw InputError("emulate terminal: cannot listen on " + f["--listen"] + ": " + e.what());
   }
   plate.start();
-  std::cout << "navcal: terminal emulator ($GTIMU over TCP) listening on " << terminal.endpoint() << ", "
+  std::cout << "navcal: terminal emulator (" << (cfg.output_format == drivers::emulators::TerminalOutputFormat::Inspvaxa ? "#" : "$")
+            << drivers::emulators::to_string(cfg.output_format) << " over TCP) listening on " << terminal.endpoint()
+            << ", SDK control on " << terminal.sdk_endpoint() << ", "
             << cfg.output_rate_hz << " Hz, " << speed << "× real time, at rest on the bench at "
             << lat_deg << "° latitude, body axis " << core::to_string(mount) << " up" << std::endl;
   const int rc = wait_for_shutdown(sigs, "terminal emulator");

@@ -134,7 +134,8 @@ Exit status: 0 success, 2 bad usage or bad input (the message names the file,
 line and field), 1 anything else.
 )";
 
-// Default error model of the virtual terminal: a tactical-grade gyro triad.
+// Default error model of the virtual terminal: a tactical-grade gyro triad (its
+// accelerometers are ideal: no "accel" terms are given).
 // It is the virtual station's published validation truth (GET /api/v1/stations/virtual-1).
 constexpr const char* kDefaultVirtualTerminal = R"({
   "seed": 1,

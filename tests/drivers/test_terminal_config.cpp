@@ -41,16 +41,16 @@ void expect_rejected(const std::string& json, const std::string& path) {
 TEST(VirtualTerminalConfigJson, FullExampleConvertsToSi) {
   const VirtualTerminalConfig c = virtual_terminal_config_from_json(kFull);
   EXPECT_EQ(c.seed, 42u);
-  EXPECT_DOUBLE_EQ(c.gyro.scale_factor_error.x(), 100e-6);
-  EXPECT_DOUBLE_EQ(c.gyro.scale_factor_error.y(), -50e-6);
-  EXPECT_DOUBLE_EQ(c.gyro.scale_factor_error.z(), 25.5e-6);
+  EXPECT_DOUBLE_EQ(c.imu.gyro.scale_factor_error.x(), 100e-6);
+  EXPECT_DOUBLE_EQ(c.imu.gyro.scale_factor_error.y(), -50e-6);
+  EXPECT_DOUBLE_EQ(c.imu.gyro.scale_factor_error.z(), 25.5e-6);
   // 1 °/h = π/180/3600 rad/s
-  EXPECT_NEAR(c.gyro.bias_radps.x(), 0.5 * 4.84813681109536e-6, 1e-18);
-  EXPECT_NEAR(c.gyro.bias_radps.y(), -0.3 * 4.84813681109536e-6, 1e-18);
-  EXPECT_NEAR(c.gyro.bias_radps.z(), 1.2 * 4.84813681109536e-6, 1e-18);
+  EXPECT_NEAR(c.imu.gyro.bias_radps.x(), 0.5 * 4.84813681109536e-6, 1e-18);
+  EXPECT_NEAR(c.imu.gyro.bias_radps.y(), -0.3 * 4.84813681109536e-6, 1e-18);
+  EXPECT_NEAR(c.imu.gyro.bias_radps.z(), 1.2 * 4.84813681109536e-6, 1e-18);
   // L_ij at row i, column j; 1″ = 4.8481368e-6 rad.
   const double as = 4.84813681109536e-6;
-  const auto& L = c.gyro.misalignment_rad;
+  const auto& L = c.imu.gyro.misalignment_rad;
   EXPECT_NEAR(L(1, 0), 10 * as, 1e-15);
   EXPECT_NEAR(L(2, 0), -20 * as, 1e-15);
   EXPECT_NEAR(L(0, 1), 30 * as, 1e-15);
@@ -59,10 +59,10 @@ TEST(VirtualTerminalConfigJson, FullExampleConvertsToSi) {
   EXPECT_NEAR(L(1, 2), -60 * as, 1e-15);
   EXPECT_EQ(L.diagonal().squaredNorm(), 0.0);
   // 1 °/√h = (π/180)/60 rad/√s
-  EXPECT_NEAR(c.gyro.arw_radpsqrts, 0.01 * (core::kPi / 180.0) / 60.0, 1e-18);
-  EXPECT_NEAR(c.accel_bias_mps2.x(), 1e-3 * 9.80665, 1e-15);
-  EXPECT_NEAR(c.accel_bias_mps2.y(), -2e-3 * 9.80665, 1e-15);
-  EXPECT_NEAR(c.accel_bias_mps2.z(), 0.5e-3 * 9.80665, 1e-15);
+  EXPECT_NEAR(c.imu.gyro.arw_radpsqrts, 0.01 * (core::kPi / 180.0) / 60.0, 1e-18);
+  EXPECT_NEAR(c.imu.accel.bias_mps2.x(), 1e-3 * 9.80665, 1e-15);
+  EXPECT_NEAR(c.imu.accel.bias_mps2.y(), -2e-3 * 9.80665, 1e-15);
+  EXPECT_NEAR(c.imu.accel.bias_mps2.z(), 0.5e-3 * 9.80665, 1e-15);
   EXPECT_DOUBLE_EQ(c.output_rate_hz, 200.0);
   EXPECT_NEAR(c.latitude_rad, 39.98 * core::kPi / 180.0, 1e-15);
   EXPECT_DOUBLE_EQ(c.height_m, 55.0);
@@ -72,14 +72,14 @@ TEST(VirtualTerminalConfigJson, AbsentFieldsKeepTheBase) {
   VirtualTerminalConfig base;
   base.port = 4321;
   base.output_rate_hz = 50;
-  base.gyro.bias_radps = {1e-6, 2e-6, 3e-6};
-  base.gyro.misalignment_rad(0, 1) = 1e-4;
+  base.imu.gyro.bias_radps = {1e-6, 2e-6, 3e-6};
+  base.imu.gyro.misalignment_rad(0, 1) = 1e-4;
   const auto c = virtual_terminal_config_from_json(R"({"gyro": {"misalignment_arcsec": {"yx": 3}}})", base);
   EXPECT_EQ(c.port, 4321);
   EXPECT_DOUBLE_EQ(c.output_rate_hz, 50.0);
-  EXPECT_EQ(c.gyro.bias_radps, base.gyro.bias_radps);
-  EXPECT_DOUBLE_EQ(c.gyro.misalignment_rad(0, 1), 1e-4);
-  EXPECT_NEAR(c.gyro.misalignment_rad(1, 0), 3 * 4.84813681109536e-6, 1e-15);
+  EXPECT_EQ(c.imu.gyro.bias_radps, base.imu.gyro.bias_radps);
+  EXPECT_DOUBLE_EQ(c.imu.gyro.misalignment_rad(0, 1), 1e-4);
+  EXPECT_NEAR(c.imu.gyro.misalignment_rad(1, 0), 3 * 4.84813681109536e-6, 1e-15);
   EXPECT_EQ(virtual_terminal_config_from_json("{}").seed, VirtualTerminalConfig{}.seed);
 }
 
@@ -111,4 +111,50 @@ TEST(VirtualTerminalConfigJson, BadInputNamesTheField) {
   expect_rejected(R"({"accel": {"scale_ppm": [0, 0, 0]}})", "accel.scale_ppm is not a known field");
   expect_rejected(R"({"gyro": {)", "not valid JSON");
   expect_rejected(R"([1, 2])", "must be a JSON object");
+}
+
+// The whole E.json error model (formats::imu_error_model_from_json) and the
+// navigation settings; absent terms keep the base.
+TEST(VirtualTerminalConfigJson, FullImuModelAndNavigationFields) {
+  const auto c = virtual_terminal_config_from_json(R"({
+    "gyro": {"bias_instability_dph": 0.2, "bias_instability_tau_s": 300, "rrw_dphsh": 0.5, "bias_white_dph": 0.01},
+    "accel": {"scale_factor_ppm": [100, 200, -300], "misalignment_arcsec": {"xy": 60}, "vrw_mpsh": 0.03,
+              "bias_instability_mg": 0.02, "bias_instability_tau_s": 500, "random_walk_mpssh": 0.001},
+    "output_format": "INSPVAXA", "output_rate_hz": 50, "imu_source": "EXTERNAL", "sdk_port": 4555,
+    "longitude_deg": 116.3, "internal_imu_rate_hz": 400, "lever_arm_m": [0.5, -0.2, 1.0], "gyrocompass_s": 90,
+    "filter_imu": {"gyro": {"arw_dpsh": 0.3}, "accel": {"vrw_mpsh": 0.1}}
+  })");
+  EXPECT_NEAR(c.imu.gyro_noise.bias_instability_sigma, core::dph_to_radps(0.2), 1e-15);
+  EXPECT_DOUBLE_EQ(c.imu.gyro_noise.bias_instability_tau_s, 300.0);
+  EXPECT_NEAR(c.imu.gyro_noise.random_walk, core::dph_to_radps(0.5) / 60.0, 1e-15);
+  EXPECT_NEAR(c.imu.gyro_noise.bias_white_sigma, core::dph_to_radps(0.01), 1e-15);
+  EXPECT_DOUBLE_EQ(c.imu.accel.scale_factor_error.z(), -300e-6);
+  EXPECT_NEAR(c.imu.accel.misalignment_rad(0, 1), core::arcsec_to_rad(60.0), 1e-15);
+  EXPECT_NEAR(c.imu.accel.vrw_mpspsqrts, 0.03 / 60.0, 1e-15);
+  EXPECT_NEAR(c.imu.accel_noise.bias_instability_sigma, 0.02e-3 * 9.80665, 1e-15);
+  EXPECT_NEAR(c.imu.accel_noise.random_walk, 0.001 / 60.0, 1e-15);
+  EXPECT_EQ(c.output_format, drivers::emulators::TerminalOutputFormat::Inspvaxa);
+  EXPECT_DOUBLE_EQ(c.output_rate_hz, 50.0);
+  EXPECT_EQ(c.imu_source, drivers::emulators::TerminalImuSource::External);
+  EXPECT_EQ(c.sdk_port, 4555);
+  EXPECT_NEAR(c.longitude_rad, core::deg_to_rad(116.3), 1e-15);
+  EXPECT_DOUBLE_EQ(c.internal_imu_rate_hz, 400.0);
+  EXPECT_EQ(c.nav.lever_arm_b_m, Eigen::Vector3d(0.5, -0.2, 1.0));
+  EXPECT_DOUBLE_EQ(c.nav.gyrocompass_s, 90.0);
+  EXPECT_NEAR(c.nav.filter_imu.gyro.arw_radpsqrts, core::dpsh_to_radpssqrt(0.3), 1e-15);
+  EXPECT_NEAR(c.nav.filter_imu.accel.vrw_mpspsqrts, 0.1 / 60.0, 1e-15);
+  EXPECT_EQ(c.nav.filter_imu.gyro.bias_radps, Eigen::Vector3d::Zero()) << "filter_imu is a whole model";
+  // Own-IMU terms not named keep the base (the defaults here).
+  EXPECT_EQ(c.imu.gyro.bias_radps, Eigen::Vector3d::Zero());
+
+  expect_rejected(R"({"output_format": "NMEA"})", "output_format must be one of GTIMU, GPFPD, INSPVAXA");
+  expect_rejected(R"({"output_format": "GPFPD", "output_rate_hz": 500})", "output_rate_hz must be within 1…200");
+  expect_rejected(R"({"imu_source": "BOTH"})", "imu_source must be INTERNAL or EXTERNAL");
+  expect_rejected(R"({"sdk_port": 70000})", "sdk_port");
+  expect_rejected(R"({"gyro": {"bias_instability_dph": 0.1}})", "bias_instability_tau_s");
+  expect_rejected(R"({"accel": {"vrw_mpsh": -1}})", "accel.vrw_mpsh must be ≥ 0");
+  expect_rejected(R"({"filter_imu": {"gyro": {"arw": 1}}})", "filter_imu.gyro.arw is not a known field");
+  expect_rejected(R"({"filter_imu": {"imu": {}}})", "filter_imu.imu is not a known field");
+  expect_rejected(R"({"lever_arm_m": [0, 0, 500]})", "lever_arm_m[2]");
+  expect_rejected(R"({"gyrocompass_s": 0.1})", "gyrocompass_s must be within");
 }

@@ -37,11 +37,11 @@ VirtualTerminalConfig noiseless_config() {
   c.latitude_rad = core::deg_to_rad(kLatDeg);
   c.height_m = 50.0;
   c.seed = 7;
-  c.gyro.scale_factor_error = {150e-6, -80e-6, 60e-6};
-  c.gyro.bias_radps = {core::dph_to_radps(5.0), core::dph_to_radps(-3.0), core::dph_to_radps(2.0)};
-  c.gyro.misalignment_rad(1, 0) = core::arcsec_to_rad(20.0);  // L_yx: X rotation seen by gyro y
-  c.gyro.misalignment_rad(2, 0) = core::arcsec_to_rad(-15.0); // L_zx
-  c.gyro.arw_radpsqrts = 0.0;
+  c.imu.gyro.scale_factor_error = {150e-6, -80e-6, 60e-6};
+  c.imu.gyro.bias_radps = {core::dph_to_radps(5.0), core::dph_to_radps(-3.0), core::dph_to_radps(2.0)};
+  c.imu.gyro.misalignment_rad(1, 0) = core::arcsec_to_rad(20.0);  // L_yx: X rotation seen by gyro y
+  c.imu.gyro.misalignment_rad(2, 0) = core::arcsec_to_rad(-15.0); // L_zx
+  c.imu.gyro.arw_radpsqrts = 0.0;
   return c;
 }
 
@@ -119,7 +119,7 @@ struct Loopback : ::testing::Test {
   core::GpsTimeNs last_epoch_fed() const { return plate.t / kPeriodNs * kPeriodNs; }
 };
 
-double K(const VirtualTerminalConfig& c, int i) { return 1.0 + c.gyro.scale_factor_error[i]; }
+double K(const VirtualTerminalConfig& c, int i) { return 1.0 + c.imu.gyro.scale_factor_error[i]; }
 
 // Expected output for the "+x up" mounting, derived from the geometry rather
 // than from C_b_plate: body X is up, body Y lies along the plate's x axis
@@ -128,10 +128,10 @@ Eigen::Vector3d expected_gyro_dps_plus_x(const VirtualTerminalConfig& c, double 
   const double W = core::kEarthRate_radps, phi = c.latitude_rad;
   const Eigen::Vector3d w(core::dps_to_radps(kRateDps) + W * std::sin(phi), W * std::cos(phi) * std::sin(psi),
                           W * std::cos(phi) * std::cos(psi));
-  Eigen::Matrix3d L = c.gyro.misalignment_rad;
+  Eigen::Matrix3d L = c.imu.gyro.misalignment_rad;
   Eigen::Vector3d out;
   for (int i = 0; i < 3; ++i) {
-    double in = w[i] + c.gyro.bias_radps[i];
+    double in = w[i] + c.imu.gyro.bias_radps[i];
     for (int j = 0; j < 3; ++j)
       if (j != i) in += L(i, j) * w[j];
     out[i] = core::radps_to_dps(K(c, i) * in);
@@ -152,7 +152,7 @@ TEST_F(Loopback, SamplesArriveInOrderWithTheTrueRateThroughTheErrorModel) {
   EXPECT_EQ(last.device_time_ns, last_epoch_fed()) << "the newest full interval was sent";
 
   const double W_dps = core::radps_to_dps(core::kEarthRate_radps);
-  const double expected_x = K(cfg, 0) * (kRateDps + W_dps * std::sin(cfg.latitude_rad) + core::radps_to_dph(cfg.gyro.bias_radps[0]) / 3600.0);
+  const double expected_x = K(cfg, 0) * (kRateDps + W_dps * std::sin(cfg.latitude_rad) + core::radps_to_dph(cfg.imu.gyro.bias_radps[0]) / 3600.0);
   const double g = core::normal_gravity_mps2(cfg.latitude_rad, cfg.height_m);
   double sum_x = 0;
   for (const auto& s : got) {
@@ -424,7 +424,7 @@ TEST(VirtualTerminal, RejectsAnImpossibleConfig) {
   c.output_rate_hz = 0.0;
   EXPECT_THROW(VirtualTerminal{c}, std::invalid_argument);
   c.output_rate_hz = 100.0;
-  c.gyro.arw_radpsqrts = -1.0;
+  c.imu.gyro.arw_radpsqrts = -1.0;
   EXPECT_THROW(VirtualTerminal{c}, std::invalid_argument);
 }
 
@@ -434,7 +434,7 @@ TEST(VirtualTerminal, NoiseIsSeeded) {
   auto run = [](std::uint64_t seed) {
     VirtualTerminalConfig c;
     c.seed = seed;
-    c.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.5);
+    c.imu.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.5);
     VirtualTerminal vt(c);
     vt.start();
     TcpTerminalLinkConfig lc;

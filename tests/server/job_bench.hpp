@@ -32,7 +32,7 @@ struct JobBench {
     drivers::emulators::VirtualStationConfig vc;
     vc.speed = speed;
     vc.latitude_rad = core::deg_to_rad(latitude_deg);
-    vc.terminal.gyro = gyro;
+    vc.terminal.imu.gyro = gyro;
     vc.terminal.seed = 7;
     vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
     vs->start();

@@ -1,6 +1,7 @@
 #include "navcal/drivers/emulators/virtual_terminal.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <boost/asio/executor_work_guard.hpp>
@@ -24,6 +25,9 @@
 #include "navcal/core/earth.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/drivers/formats/nmea.hpp"
+#include "navcal/drivers/formats/nmea0183.hpp"
+#include "navcal/drivers/formats/novatel.hpp"
+#include "navcal/drivers/formats/scenario_json.hpp"
 
 namespace navcal::drivers::emulators {
 
@@ -86,6 +90,115 @@ void object_with_keys(const json& j, const std::string& path, std::initializer_l
 
 }  // namespace
 
+namespace {
+
+/// The own-IMU error terms the document names, taken from `parsed` (read by
+/// formats::imu_error_model_from_json) into `into`; the others stay as they are.
+void merge_present(const json& j, const core::ImuErrorModel& parsed, core::ImuErrorModel& into) {
+  const auto misalignment = [](const json& obj, const Eigen::Matrix3d& from, Eigen::Matrix3d& to) {
+    struct Entry { const char* key; int row, col; };
+    constexpr Entry entries[] = {{"yx", 1, 0}, {"zx", 2, 0}, {"xy", 0, 1}, {"zy", 2, 1}, {"xz", 0, 2}, {"yz", 1, 2}};
+    for (const auto& e : entries)
+      if (obj.contains(e.key)) to(e.row, e.col) = from(e.row, e.col);
+  };
+  if (j.contains("gyro")) {
+    const json& g = j["gyro"];
+    const auto& pg = parsed.gyro;
+    const auto& pn = parsed.gyro_noise;
+    auto& ig = into.gyro;
+    auto& in = into.gyro_noise;
+    if (g.contains("scale_factor_ppm")) ig.scale_factor_error = pg.scale_factor_error;
+    if (g.contains("bias_dph")) ig.bias_radps = pg.bias_radps;
+    if (g.contains("misalignment_arcsec")) misalignment(g["misalignment_arcsec"], pg.misalignment_rad, ig.misalignment_rad);
+    if (g.contains("arw_dpsh")) ig.arw_radpsqrts = pg.arw_radpsqrts;
+    if (g.contains("bias_white_dph")) in.bias_white_sigma = pn.bias_white_sigma;
+    if (g.contains("scale_factor_white_ppm")) in.scale_factor_white_sigma = pn.scale_factor_white_sigma;
+    if (g.contains("misalignment_white_arcsec")) in.misalignment_white_sigma_rad = pn.misalignment_white_sigma_rad;
+    if (g.contains("bias_instability_dph")) in.bias_instability_sigma = pn.bias_instability_sigma;
+    if (g.contains("bias_instability_tau_s")) in.bias_instability_tau_s = pn.bias_instability_tau_s;
+    if (g.contains("rrw_dphsh")) in.random_walk = pn.random_walk;
+  }
+  if (j.contains("accel")) {
+    const json& a = j["accel"];
+    const auto& pa = parsed.accel;
+    const auto& pn = parsed.accel_noise;
+    auto& ia = into.accel;
+    auto& in = into.accel_noise;
+    if (a.contains("scale_factor_ppm")) ia.scale_factor_error = pa.scale_factor_error;
+    if (a.contains("bias_mg")) ia.bias_mps2 = pa.bias_mps2;
+    if (a.contains("misalignment_arcsec")) misalignment(a["misalignment_arcsec"], pa.misalignment_rad, ia.misalignment_rad);
+    if (a.contains("vrw_mpsh")) ia.vrw_mpspsqrts = pa.vrw_mpspsqrts;
+    if (a.contains("bias_white_mg")) in.bias_white_sigma = pn.bias_white_sigma;
+    if (a.contains("scale_factor_white_ppm")) in.scale_factor_white_sigma = pn.scale_factor_white_sigma;
+    if (a.contains("misalignment_white_arcsec")) in.misalignment_white_sigma_rad = pn.misalignment_white_sigma_rad;
+    if (a.contains("bias_instability_mg")) in.bias_instability_sigma = pn.bias_instability_sigma;
+    if (a.contains("bias_instability_tau_s")) in.bias_instability_tau_s = pn.bias_instability_tau_s;
+    if (a.contains("random_walk_mpssh")) in.random_walk = pn.random_walk;
+  }
+}
+
+/// Plausibility of the E.json values a terminal model is given (imu_error_model_from_json
+/// accepts any finite number): a value this far out is a typo, not a sensor.
+void check_plausible(const json& j, const std::string& prefix) {
+  const auto vec = [&](const json& obj, const char* key, const std::string& path, double limit, const char* unit) {
+    if (!obj.contains(key)) return;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const double v = obj[key][i].get<double>();
+      if (!(std::abs(v) < limit))
+        bad_field(path + "." + key + "[" + std::to_string(i) + "]",
+                  "must be smaller than " + fmt(limit) + " " + unit + " in magnitude, got " + fmt(v));
+    }
+  };
+  const auto mis = [&](const json& obj, const std::string& path) {
+    if (!obj.contains("misalignment_arcsec")) return;
+    for (const auto& [k, v] : obj["misalignment_arcsec"].items())
+      // 10° is far beyond any fixture or sensor (SPEC §5: 0.001–0.1°).
+      if (!(std::abs(v.get<double>()) <= 36000.0))
+        bad_field(path + ".misalignment_arcsec." + k, "must be within ±36000″ (10°), got " + fmt(v.get<double>()));
+  };
+  if (j.contains("gyro")) {
+    const std::string p = prefix + "gyro";
+    vec(j["gyro"], "scale_factor_ppm", p, 1e5, "ppm");
+    vec(j["gyro"], "bias_dph", p, 1e5, "°/h");
+    mis(j["gyro"], p);
+    if (j["gyro"].contains("arw_dpsh") && !(j["gyro"]["arw_dpsh"].get<double>() < 100.0))
+      bad_field(p + ".arw_dpsh", "must be within 0…100 °/√h, got " + fmt(j["gyro"]["arw_dpsh"].get<double>()));
+  }
+  if (j.contains("accel")) {
+    const std::string p = prefix + "accel";
+    vec(j["accel"], "scale_factor_ppm", p, 1e5, "ppm");
+    vec(j["accel"], "bias_mg", p, 1000.0, "mg");
+    mis(j["accel"], p);
+  }
+}
+
+/// {"gyro", "accel"} of `j` through formats::imu_error_model_from_json (the E.json reader).
+core::ImuErrorModel read_imu_model(const json& j, const std::string& prefix) {
+  json doc = json::object();
+  for (const char* k : {"gyro", "accel"})
+    if (j.contains(k)) doc[k] = j[k];
+  std::optional<std::uint64_t> unused_seed;
+  core::ImuErrorModel m;
+  try {
+    m = formats::imu_error_model_from_json(doc.dump(), "virtual terminal config", unused_seed);
+  } catch (const formats::ScenarioJsonError& e) {
+    std::string what = e.what();
+    // "virtual terminal config: gyro.x …" → "virtual terminal config: filter_imu.gyro.x …"
+    const std::string head = "virtual terminal config: ";
+    if (!prefix.empty() && what.rfind(head, 0) == 0) what.insert(head.size(), prefix);
+    throw std::invalid_argument(what);
+  }
+  check_plausible(j, prefix);
+  return m;
+}
+
+std::string upper_word(const json& j, const std::string& path) {
+  if (!j.is_string()) bad_field(path, "must be a string");
+  return j.get<std::string>();
+}
+
+}  // namespace
+
 VirtualTerminalConfig virtual_terminal_config_from_json(const std::string& json_text, VirtualTerminalConfig base) {
   json j;
   try {
@@ -95,58 +208,62 @@ VirtualTerminalConfig virtual_terminal_config_from_json(const std::string& json_
     throw std::invalid_argument(std::string("virtual terminal config: not valid JSON (") + e.what() + ")");
   }
   if (!j.is_object()) throw std::invalid_argument("virtual terminal config: the document must be a JSON object");
-  object_with_keys(j, "", {"seed", "gyro", "accel", "output_rate_hz", "latitude_deg", "height_m", "temperature_c"});
+  object_with_keys(j, "", {"seed", "gyro", "accel", "output_format", "output_rate_hz", "imu_source", "internal_imu_rate_hz",
+                           "sdk_port", "latitude_deg", "longitude_deg", "height_m", "temperature_c", "filter_imu",
+                           "lever_arm_m", "gyrocompass_s"});
 
   VirtualTerminalConfig c = std::move(base);
   if (j.contains("seed")) {
     if (!j["seed"].is_number_unsigned()) bad_field("seed", "must be a non-negative integer");
     c.seed = j["seed"].get<std::uint64_t>();
   }
-  if (j.contains("output_rate_hz")) c.output_rate_hz = number_within(j["output_rate_hz"], "output_rate_hz", 1.0, 2000.0, "Hz");
+  if (j.contains("output_format")) {
+    const std::string f = upper_word(j["output_format"], "output_format");
+    const auto parsed = parse_output_format(f);
+    if (!parsed) bad_field("output_format", "must be one of GTIMU, GPFPD, INSPVAXA, got \"" + f + "\"");
+    c.output_format = *parsed;
+  }
+  if (j.contains("output_rate_hz")) {
+    const double hi = max_output_rate_hz(c.output_format);
+    c.output_rate_hz = number_within(j["output_rate_hz"], "output_rate_hz", kMinOutputRateHz, hi,
+                                     (std::string("Hz (") + std::string(to_string(c.output_format)) + ")").c_str());
+  }
+  if (!j.contains("output_rate_hz") && j.contains("output_format") && !(c.output_rate_hz <= max_output_rate_hz(c.output_format)))
+    bad_field("output_rate_hz", "must be given: the rate " + fmt(c.output_rate_hz) + " Hz is above the " +
+                                    std::string(to_string(c.output_format)) + " limit of " + fmt(max_output_rate_hz(c.output_format)) + " Hz");
+  if (j.contains("imu_source")) {
+    const std::string s = upper_word(j["imu_source"], "imu_source");
+    const auto parsed = parse_imu_source(s);
+    if (!parsed) bad_field("imu_source", "must be INTERNAL or EXTERNAL, got \"" + s + "\"");
+    c.imu_source = *parsed;
+  }
+  if (j.contains("internal_imu_rate_hz"))
+    c.internal_imu_rate_hz = number_within(j["internal_imu_rate_hz"], "internal_imu_rate_hz", 1.0, 2000.0, "Hz");
+  if (j.contains("sdk_port")) {
+    if (!j["sdk_port"].is_number_unsigned() || j["sdk_port"].get<std::uint64_t>() > 65535)
+      bad_field("sdk_port", "must be an integer within 0…65535 (0 = any free port)");
+    c.sdk_port = static_cast<int>(j["sdk_port"].get<std::uint64_t>());
+  }
   if (j.contains("latitude_deg")) c.latitude_rad = core::deg_to_rad(number_within(j["latitude_deg"], "latitude_deg", -90.0, 90.0, "°"));
+  if (j.contains("longitude_deg")) c.longitude_rad = core::deg_to_rad(number_within(j["longitude_deg"], "longitude_deg", -180.0, 180.0, "°"));
   if (j.contains("height_m")) c.height_m = number_within(j["height_m"], "height_m", -12000.0, 100000.0, "m");
   if (j.contains("temperature_c")) c.temperature_c = number_within(j["temperature_c"], "temperature_c", -60.0, 125.0, "°C");
-
-  if (j.contains("gyro")) {
-    const json& g = j["gyro"];
-    object_with_keys(g, "gyro", {"scale_factor_ppm", "bias_dph", "misalignment_arcsec", "arw_dpsh"});
-    if (g.contains("scale_factor_ppm")) {
-      const Eigen::Vector3d ppm = vec3_below(g["scale_factor_ppm"], "gyro.scale_factor_ppm", 1e5, "ppm");
-      for (int i = 0; i < 3; ++i) c.gyro.scale_factor_error[i] = core::ppm_to_ratio(ppm[i]);
-    }
-    if (g.contains("bias_dph")) {
-      const Eigen::Vector3d dph = vec3_below(g["bias_dph"], "gyro.bias_dph", 1e5, "°/h");
-      for (int i = 0; i < 3; ++i) c.gyro.bias_radps[i] = core::dph_to_radps(dph[i]);
-    }
-    if (g.contains("misalignment_arcsec")) {
-      const json& m = g["misalignment_arcsec"];
-      // L_ij: coupling of rotation about body axis j into gyro i (core/imu_error_model.hpp).
-      struct Entry { const char* key; int row, col; };
-      constexpr Entry entries[] = {{"yx", 1, 0}, {"zx", 2, 0}, {"xy", 0, 1}, {"zy", 2, 1}, {"xz", 0, 2}, {"yz", 1, 2}};
-      object_with_keys(m, "gyro.misalignment_arcsec", {"yx", "zx", "xy", "zy", "xz", "yz"});
-      for (const auto& e : entries) {
-        if (!m.contains(e.key)) continue;
-        const std::string path = std::string("gyro.misalignment_arcsec.") + e.key;
-        const double arcsec = number(m[e.key], path);
-        // 10° is far beyond any fixture or sensor (SPEC §5: 0.001–0.1°): a typo.
-        if (!(std::abs(arcsec) <= 36000.0)) bad_field(path, "must be within ±36000″ (10°), got " + fmt(arcsec));
-        c.gyro.misalignment_rad(e.row, e.col) = core::arcsec_to_rad(arcsec);
-      }
-    }
-    if (g.contains("arw_dpsh")) {
-      const double arw = number(g["arw_dpsh"], "gyro.arw_dpsh");
-      if (!(arw >= 0.0 && arw < 100.0)) bad_field("gyro.arw_dpsh", "must be within 0…100 °/√h, got " + fmt(arw));
-      c.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(arw);
+  if (j.contains("gyro") || j.contains("accel")) {
+    const core::ImuErrorModel parsed = read_imu_model(j, "");
+    merge_present(j, parsed, c.imu);
+    try {
+      core::validate(c.imu);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("virtual terminal config: ") + e.what());
     }
   }
-  if (j.contains("accel")) {
-    const json& a = j["accel"];
-    object_with_keys(a, "accel", {"bias_mg"});
-    if (a.contains("bias_mg")) {
-      const Eigen::Vector3d mg = vec3_below(a["bias_mg"], "accel.bias_mg", 1000.0, "mg");
-      c.accel_bias_mps2 = mg * 1e-3 * core::kStandardGravity_mps2;
-    }
+  if (j.contains("filter_imu")) {
+    object_with_keys(j["filter_imu"], "filter_imu", {"gyro", "accel"});
+    c.nav.filter_imu = read_imu_model(j["filter_imu"], "filter_imu.");
   }
+  if (j.contains("lever_arm_m")) c.nav.lever_arm_b_m = vec3_below(j["lever_arm_m"], "lever_arm_m", 100.0, "m");
+  if (j.contains("gyrocompass_s"))
+    c.nav.gyrocompass_s = number_within(j["gyrocompass_s"], "gyrocompass_s", std::max(1.0, c.nav.level_s), 3600.0, "s");
   return c;
 }
 
@@ -165,45 +282,113 @@ constexpr std::size_t kMaxOutboxBytes = 8u << 20;
 // Step boundaries that miss each other by less than this are treated as
 // continuous (dt_s is a double: rounding to ns can leave a few ns either way).
 constexpr std::int64_t kContinuityToleranceNs = 1000;
+// An SDK client that sends requests without reading the replies is dropped past this.
+constexpr std::size_t kMaxSdkBacklogBytes = 64u << 10;
+
+constexpr const char* kVendor = "navcal";
+constexpr const char* kModel = "VT-1";
+constexpr const char* kFirmware = "2.0.0";
+
+std::int64_t period_from_rate(double rate_hz) { return std::llround(1e9 / rate_hz); }
+
+/// First whole multiple of `period` strictly after t.
+core::GpsTimeNs next_multiple_after(core::GpsTimeNs t, std::int64_t period) {
+  const std::int64_t k = t >= 0 ? t / period : -((-t + period - 1) / period);
+  return (k + 1) * period;
+}
 
 void check_config(const VirtualTerminalConfig& c) {
-  if (!(c.output_rate_hz >= 1.0 && c.output_rate_hz <= 2000.0))
-    throw std::invalid_argument("virtual terminal: output rate must be within 1…2000 Hz, got " + fmt(c.output_rate_hz));
-  if (!(std::abs(c.latitude_rad) <= core::kPi / 2)) throw std::invalid_argument("virtual terminal: latitude must be within ±90°");
-  if (!c.accel_bias_mps2.allFinite()) throw std::invalid_argument("virtual terminal: accelerometer bias must be finite");
+  const double hi = max_output_rate_hz(c.output_format);
+  if (!(c.output_rate_hz >= kMinOutputRateHz && c.output_rate_hz <= hi))
+    throw std::invalid_argument("virtual terminal: output rate must be within 1…" + fmt(hi) + " Hz for " +
+                                std::string(to_string(c.output_format)) + ", got " + fmt(c.output_rate_hz));
+  if (!(c.internal_imu_rate_hz >= 1.0 && c.internal_imu_rate_hz <= 2000.0))
+    throw std::invalid_argument("virtual terminal: internal IMU rate must be within 1…2000 Hz, got " + fmt(c.internal_imu_rate_hz));
+  if (!(std::abs(c.latitude_rad) < core::kPi / 2)) throw std::invalid_argument("virtual terminal: latitude must be within ±90° (exclusive)");
+  if (!std::isfinite(c.longitude_rad)) throw std::invalid_argument("virtual terminal: longitude must be finite");
   if (!std::isfinite(c.temperature_c)) throw std::invalid_argument("virtual terminal: temperature must be finite");
   if (c.port < 0 || c.port > 65535) throw std::invalid_argument("virtual terminal: port must be within 0…65535");
+  if (c.sdk_port < 0 || c.sdk_port > 65535) throw std::invalid_argument("virtual terminal: SDK port must be within 0…65535");
+  if (c.serial_number.empty() || c.serial_number.size() > 32 ||
+      c.serial_number.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-") != std::string::npos)
+    throw std::invalid_argument("virtual terminal: serial number must be 1…32 letters, digits or '-'");
+  try {
+    core::validate(c.imu);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("virtual terminal: IMU error model: ") + e.what());
+  }
 }
+
+VirtualTerminalConfig checked(VirtualTerminalConfig c) {
+  check_config(c);
+  c.nav.fallback_lat_rad = c.latitude_rad;
+  c.nav.fallback_lon_rad = c.longitude_rad;
+  c.nav.fallback_height_m = c.height_m;
+  return c;
+}
+
+/// The $GPFPD status byte (low nibble per nmea0183.hpp's map; high nibble 0 = GPS).
+std::uint8_t gpfpd_status(TerminalNavMode m) {
+  switch (m) {
+    case TerminalNavMode::Aligning: return 0x01;
+    case TerminalNavMode::Inertial: return 0x02;
+    case TerminalNavMode::Gnss: return 0x03;
+    case TerminalNavMode::Rtk: return 0x05;
+  }
+  return 0x00;
+}
+
+struct OutputSettings {
+  TerminalOutputFormat format = TerminalOutputFormat::Gtimu;
+  double rate_hz = 100.0;
+  std::int64_t period_ns = 10'000'000;
+  TerminalImuSource source = TerminalImuSource::Internal;
+};
 
 }  // namespace
 
 struct VirtualTerminal::Impl {
   struct Session;
+  struct SdkSession;
 
   explicit Impl(VirtualTerminalConfig c)
-      : cfg((check_config(c), std::move(c))),
-        period_ns(std::llround(1e9 / cfg.output_rate_hz)),
+      : cfg(checked(std::move(c))),
         omega_ie_n(core::earth_rate_enu_radps(cfg.latitude_rad)),
         gravity_mps2(core::normal_gravity_mps2(cfg.latitude_rad, cfg.height_m)),
-        synth(cfg.gyro, cfg.seed),
-        garbage_rng(cfg.seed ^ 0x9E3779B97F4A7C15ull) {}
+        internal_period_ns(period_from_rate(cfg.internal_imu_rate_hz)),
+        synth(cfg.imu, cfg.seed),
+        navigator(cfg.nav),
+        garbage_rng(cfg.seed ^ 0x9E3779B97F4A7C15ull) {
+    active.format = cfg.output_format;
+    active.rate_hz = cfg.output_rate_hz;
+    active.period_ns = period_from_rate(cfg.output_rate_hz);
+    active.source = cfg.imu_source;
+    imu_period_ns = own_imu_period();
+  }
 
   const VirtualTerminalConfig cfg;
-  const std::int64_t period_ns;  ///< sample period rounded to whole ns (exact for every rate dividing 1 s)
   const Eigen::Vector3d omega_ie_n;
   const double gravity_mps2;
+  const std::int64_t internal_period_ns;
 
-  // ── physics side (physics thread, set_mounting callers) ──
-  mutable std::mutex phys_mu;
+  // ── sensing and navigation (physics thread, simulator thread, SDK: under mu) ──
+  mutable std::mutex mu;
+  OutputSettings active;
+  std::optional<OutputSettings> pending;
   core::AxisUp mount = core::AxisUp::PlusZ;
-  core::GyroSynthesizer synth;
+  core::ImuSynthesizer synth;
+  TerminalNavigator navigator;
+  std::function<void(const TerminalNavOutput&)> observer;
   std::mt19937_64 garbage_rng;
   bool have_prev = false;
   core::GpsTimeNs prev_t1 = 0;
   core::GpsTimeNs accum_start = 0, next_epoch = 0;
+  std::int64_t imu_period_ns = 0;  ///< sample period of the own IMU's current interval
   std::int64_t covered_ns = 0;
   Eigen::Vector3d sum_omega_dt = Eigen::Vector3d::Zero();  ///< ∫ω_ib_b dt [rad]
   Eigen::Vector3d sum_f_dt = Eigen::Vector3d::Zero();      ///< ∫f_b dt [m/s]
+  bool nav_out_valid = false;
+  core::GpsTimeNs nav_next_out = 0;  ///< next output epoch on the navigation's time line
 
   std::atomic<bool> silent{false}, garbage{false};
   std::atomic<std::uint64_t> sent{0}, slow_clients_dropped{0}, outbox_dropped{0};
@@ -217,11 +402,13 @@ struct VirtualTerminal::Impl {
   // ── network side (io thread only, except start/stop when it is not running) ──
   asio::io_context io;
   tcp::acceptor acceptor{io};
+  tcp::acceptor sdk_acceptor{io};
   std::optional<asio::executor_work_guard<asio::io_context::executor_type>> work;
   std::set<std::shared_ptr<Session>> sessions;
+  std::set<std::shared_ptr<SdkSession>> sdk_sessions;
   std::thread io_thread;
   std::future<void> io_done;
-  std::atomic<int> bound_port{0};
+  std::atomic<int> bound_port{0}, bound_sdk_port{0};
 
   // A client connection: receives every sentence, in order; its input is read
   // only to notice that it went away.
@@ -307,16 +494,96 @@ struct VirtualTerminal::Impl {
     }
   };
 
-  void do_accept() {
-    acceptor.async_accept([this](const boost::system::error_code& ec, tcp::socket s) {
+  // An SDK client: request lines in, one reply per request, in order. Lines
+  // over kSdkMaxLine bytes get an ERR and are skipped up to their terminator.
+  struct SdkSession : std::enable_shared_from_this<SdkSession> {
+    SdkSession(Impl& o, tcp::socket s) : owner(o), socket(std::move(s)) {}
+    Impl& owner;
+    tcp::socket socket;
+    std::array<char, 512> rx{};
+    std::string line;
+    bool discarding = false;
+    std::deque<std::string> out;
+    std::size_t queued_bytes = 0;
+    bool writing = false, closed = false;
+
+    void start() { do_read(); }
+
+    void do_read() {
+      socket.async_read_some(asio::buffer(rx), [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
+        if (ec) {
+          self->close();
+          return;
+        }
+        self->on_bytes(std::string_view(self->rx.data(), n));
+        if (!self->closed) self->do_read();
+      });
+    }
+
+    void on_bytes(std::string_view bytes) {
+      for (const char ch : bytes) {
+        if (ch == '\n' || ch == '\r') {
+          if (discarding) discarding = false;
+          else if (!line.empty()) reply(owner.handle_sdk(line));
+          line.clear();
+          continue;
+        }
+        if (discarding) continue;
+        if (line.size() >= kSdkMaxLine) {
+          reply(sdk_err("UNKNOWN", "line longer than " + std::to_string(kSdkMaxLine) + " bytes refused"));
+          line.clear();
+          discarding = true;
+          continue;
+        }
+        line.push_back(ch);
+      }
+    }
+
+    void reply(std::string text) {
+      if (closed) return;
+      if (queued_bytes + text.size() > kMaxSdkBacklogBytes) {
+        close();
+        return;
+      }
+      queued_bytes += text.size();
+      out.push_back(std::move(text));
+      if (!writing) do_write();
+    }
+
+    void do_write() {
+      writing = true;
+      asio::async_write(socket, asio::buffer(out.front()), [self = shared_from_this()](const boost::system::error_code& ec, std::size_t) {
+        self->writing = false;
+        if (ec || self->closed) {
+          self->close();
+          return;
+        }
+        self->queued_bytes -= self->out.front().size();
+        self->out.pop_front();
+        if (!self->out.empty()) self->do_write();
+      });
+    }
+
+    void close() {
+      if (closed) return;
+      closed = true;
+      boost::system::error_code ignored;
+      socket.close(ignored);
+      owner.sdk_sessions.erase(shared_from_this());
+    }
+  };
+
+  template <class S, class Set>
+  void accept_loop(tcp::acceptor& a, Set& set) {
+    a.async_accept([this, &a, &set](const boost::system::error_code& ec, tcp::socket s) {
       if (!ec) {
         boost::system::error_code ignored;
         s.set_option(tcp::no_delay(true), ignored);
-        auto session = std::make_shared<Session>(*this, std::move(s));
-        sessions.insert(session);
+        auto session = std::make_shared<S>(*this, std::move(s));
+        set.insert(session);
         session->start();
       }
-      if (ec != asio::error::operation_aborted && acceptor.is_open()) do_accept();
+      if (ec != asio::error::operation_aborted && a.is_open()) accept_loop<S>(a, set);
     });
   }
 
@@ -334,7 +601,7 @@ struct VirtualTerminal::Impl {
     for (const auto& s : targets) s->enqueue(buf);
   }
 
-  /// Physics thread: never blocks on the network, only on this short lock.
+  /// Feeding threads: never block on the network, only on this short lock.
   void deliver(std::string&& text, std::uint64_t sentences) {
     std::lock_guard lk(out_mu);
     if (!running) return;
@@ -350,20 +617,145 @@ struct VirtualTerminal::Impl {
     }
   }
 
-  // ── physics ──
+  /// One sentence, with garbage before it when that fault is on.
+  void send_line(std::string&& line) {
+    if (garbage.load()) {
+      std::string text = garbage_for(line);
+      text += line;
+      deliver(std::move(text), 1);
+    } else {
+      deliver(std::move(line), 1);
+    }
+  }
+
+  // ── settings (under mu) ──
+
+  std::int64_t own_imu_period() const {
+    return active.format == TerminalOutputFormat::Gtimu ? active.period_ns : internal_period_ns;
+  }
+
+  /// At an output epoch: a pending SDK change takes effect, all of it.
+  void apply_pending() {
+    if (!pending) return;
+    active = *pending;
+    pending.reset();
+  }
+
+  // ── SDK (io thread) ──
+
+  std::string handle_sdk(std::string_view line) {
+    const SdkParsed p = parse_sdk_request(line);
+    if (!p.request) return p.error_reply;
+    const SdkRequest& r = *p.request;
+    std::lock_guard lk(mu);
+    switch (r.command) {
+      case SdkCommand::Idn: return sdk_ok("IDN", {kVendor, kModel, cfg.serial_number, kFirmware});
+      case SdkCommand::Imu: {
+        OutputSettings next = pending.value_or(active);
+        next.source = r.source;
+        pending = next;
+        return sdk_ok("IMU", {std::string(to_string(r.source))});
+      }
+      case SdkCommand::Output: {
+        OutputSettings next = pending.value_or(active);
+        next.format = r.format;
+        next.rate_hz = r.rate_hz;
+        next.period_ns = period_from_rate(r.rate_hz);
+        pending = next;
+        return sdk_ok("OUTPUT", {std::string(to_string(r.format)), sdk_number(r.rate_hz)});
+      }
+      case SdkCommand::Status:
+        return sdk_ok("STATUS", {std::string(to_string(active.source)), std::string(to_string(active.format)),
+                                 sdk_number(active.rate_hz), std::string(to_string(navigator.mode())), std::to_string(sent.load())});
+      case SdkCommand::Reset:
+        navigator.reset();
+        nav_out_valid = false;
+        return sdk_ok("RESET");
+    }
+    return sdk_err("UNKNOWN", "unhandled command");
+  }
+
+  // ── navigation (under mu) ──
+
+  /// An increment of the selected IMU: into the navigator, split at output
+  /// epochs, with the output sent at each.
+  void feed_nav(core::ImuIncrement inc) {
+    if (!(inc.dt_s > 0.0 && inc.dt_s < 1e3) || !inc.dtheta_rad.allFinite() || !inc.dv_mps.allFinite()) {
+      navigator.add_imu(inc);  // counted as refused there
+      return;
+    }
+    const auto now = navigator.time();
+    core::GpsTimeNs start = inc.t - std::llround(inc.dt_s * 1e9);
+    if (now) {
+      if (inc.t <= *now) {
+        navigator.add_imu(inc);  // stale: counted
+        return;
+      }
+      if (start < *now) {  // overlaps what the navigation has seen (a source switch): keep the new part
+        inc = split_increment(inc, *now).second;
+        start = *now;
+      }
+    }
+    if (!nav_out_valid || nav_next_out <= start) {
+      nav_next_out = next_multiple_after(start, active.period_ns);
+      nav_out_valid = true;
+    }
+    while (inc.t >= nav_next_out) {
+      const core::GpsTimeNs epoch = nav_next_out;
+      if (inc.t == epoch) {
+        navigator.add_imu(inc);
+        nav_output_epoch(epoch);
+        return;
+      }
+      auto [before, after] = split_increment(inc, epoch);
+      navigator.add_imu(before);
+      nav_output_epoch(epoch);
+      inc = after;
+    }
+    navigator.add_imu(inc);
+  }
+
+  void nav_output_epoch(core::GpsTimeNs epoch) {
+    apply_pending();
+    nav_next_out = next_multiple_after(epoch, active.period_ns);
+    if (active.format == TerminalOutputFormat::Gtimu || epoch % active.period_ns != 0) return;
+    if (navigator.time() != epoch) return;  // the increment ending here was refused
+    const TerminalNavOutput o = navigator.output();
+    if (observer) observer(o);
+    if (silent.load()) return;
+    if (active.format == TerminalOutputFormat::Gpfpd) {
+      send_line(formats::format_gpfpd(o.epoch, gpfpd_status(o.mode)));
+    } else {
+      formats::InspvaxExtra x;
+      x.ins_status = formats::ins_status_for(o.epoch.solution);
+      x.pos_type = formats::position_type_for(o.epoch.solution);
+      if (o.mode != TerminalNavMode::Aligning) {
+        x.sigma_position_enu_m = o.sigma_position_enu_m;
+        x.sigma_velocity_enu_mps = o.sigma_velocity_enu_mps;
+        // Tilt (ψ about E and N) shared by roll and pitch, whatever the heading; ψ about U is the azimuth.
+        const double tilt = std::sqrt(0.5 * o.sigma_attitude_rad.head<2>().squaredNorm());
+        x.sigma_pitch_rad = tilt;
+        x.sigma_roll_rad = tilt;
+        x.sigma_azimuth_rad = o.sigma_attitude_rad.z();
+      }
+      send_line(formats::format_inspvaxa(o.epoch, x));
+    }
+  }
+
+  // ── the own IMU (physics) ──
 
   void restart_accumulation(core::GpsTimeNs t) {
     sum_omega_dt.setZero();
     sum_f_dt.setZero();
     covered_ns = 0;
     accum_start = t;
+    imu_period_ns = own_imu_period();
     // Epochs are whole multiples of the period in GPS time.
-    const std::int64_t k = t >= 0 ? t / period_ns : -((-t + period_ns - 1) / period_ns);
-    next_epoch = (k + 1) * period_ns;
+    next_epoch = next_multiple_after(t, imu_period_ns);
   }
 
   void on_motion(const PlateMotion& m) {
-    std::lock_guard lk(phys_mu);
+    std::lock_guard lk(mu);
     const double dt_ns_f = m.dt_s * 1e9;
     if (!(dt_ns_f >= 1.0 && dt_ns_f < 1e12) || !m.C_plate_n.allFinite() || !m.omega_np_p_radps.allFinite()) {
       // A step the sensor cannot make sense of: never average across it.
@@ -392,37 +784,36 @@ struct VirtualTerminal::Impl {
       covered_ns += seg_end - t;
       t = seg_end;
       if (t == next_epoch) {
-        // Only an interval covered from its start is a sample; the first,
-        // partial one after a (re)start is not.
-        if (accum_start == next_epoch - period_ns && covered_ns > 0) emit(next_epoch);
+        sample(next_epoch);
         restart_accumulation(next_epoch);
       }
     }
   }
 
-  void emit(core::GpsTimeNs epoch) {
-    const double covered_s = static_cast<double>(covered_ns) * 1e-9;
-    core::ImuSample s;
-    s.device_time_ns = epoch;
+  /// The own IMU's sample of the interval ending at `epoch`.
+  void sample(core::GpsTimeNs epoch) {
+    if (covered_ns <= 0) return;
+    const bool full = accum_start == epoch - imu_period_ns;
     // The sensor keeps sensing while silent, so the noise sequence depends on time only.
-    s.gyro_radps = synth.sample(sum_omega_dt / covered_s, static_cast<double>(period_ns) * 1e-9);
-    s.accel_mps2 = sum_f_dt / covered_s + cfg.accel_bias_mps2;
-    s.temperature_c = cfg.temperature_c;
+    const core::ImuIncrement inc = synth.sample(epoch, static_cast<double>(covered_ns) * 1e-9, sum_omega_dt, sum_f_dt);
+    if (active.source == TerminalImuSource::Internal) feed_nav(inc);
+    if (epoch % active.period_ns != 0) return;  // not an output epoch
+    const bool was_gtimu = active.format == TerminalOutputFormat::Gtimu;
+    const std::int64_t sampled_period = imu_period_ns;
+    apply_pending();
+    // Only an interval of the output period, covered from its start, is a sample;
+    // the first, partial one after a (re)start or a change of rate is not.
+    if (!was_gtimu || active.format != TerminalOutputFormat::Gtimu || !full || sampled_period != active.period_ns) return;
     if (silent.load()) return;
-    std::string line = formats::format_gtimu(s);
-    if (garbage.load()) {
-      std::string text = garbage_for(line);
-      text += line;
-      deliver(std::move(text), 1);
-    } else {
-      deliver(std::move(line), 1);
-    }
+    core::ImuSample s = core::to_imu_sample(inc);
+    s.temperature_c = cfg.temperature_c;
+    send_line(formats::format_gtimu(s));
   }
 
   /// One piece of junk to put before `line` (half of the time nothing): bytes
   /// and broken sentences of the kinds a real serial link produces. Each piece
-  /// either ends in a newline or is followed by the next sentence's '$', so
-  /// the good sentences themselves are never damaged.
+  /// either ends in a newline or is followed by the next sentence's '$' or '#',
+  /// so the good sentences themselves are never damaged.
   std::string garbage_for(const std::string& line) {
     std::uniform_int_distribution<int> kind(0, 9);
     const int k = kind(garbage_rng);
@@ -446,8 +837,10 @@ struct VirtualTerminal::Impl {
         return line.substr(0, cut(garbage_rng)) + "\r\n";
       }
       case 3:  // one field too many, valid checksum
+        if (line.front() == '#') return formats::novatel_frame(line.substr(1, star - 1) + ",0");
         return formats::nmea_frame(line.substr(1, star - 1) + ",0");
       case 4:  // a sentence this terminal does not define, valid checksum
+        if (line.front() == '#') return formats::novatel_frame("XYZA" + line.substr(9, star - 9));
         return formats::nmea_frame("GTXYZ" + line.substr(6, star - 6));
       default: return {};
     }
@@ -455,23 +848,35 @@ struct VirtualTerminal::Impl {
 
   // ── lifecycle ──
 
+  void listen(tcp::acceptor& a, int port, const char* what) {
+    boost::system::error_code ec;
+    const auto addr = asio::ip::make_address(cfg.host, ec);
+    if (ec) throw std::runtime_error(std::string("virtual terminal: cannot listen (") + what + ") on " + cfg.host + ":" + std::to_string(port) + " (not an IP address)");
+    const tcp::endpoint ep(addr, static_cast<unsigned short>(port));
+    a.open(ep.protocol(), ec);
+    if (!ec) a.set_option(tcp::acceptor::reuse_address(true), ec);
+    if (!ec) a.bind(ep, ec);
+    if (!ec) a.listen(asio::socket_base::max_listen_connections, ec);
+    if (ec) {
+      boost::system::error_code ignored;
+      a.close(ignored);
+      throw std::runtime_error(std::string("virtual terminal: cannot listen (") + what + ") on " + cfg.host + ":" + std::to_string(port) + " (" + ec.message() + ")");
+    }
+  }
+
   void start() {
     if (io_thread.joinable()) throw std::runtime_error("virtual terminal: already started");
     io.restart();
-    boost::system::error_code ec;
-    const auto addr = asio::ip::make_address(cfg.host, ec);
-    if (ec) throw std::runtime_error("virtual terminal: cannot listen on " + cfg.host + ":" + std::to_string(cfg.port) + " (not an IP address)");
-    const tcp::endpoint ep(addr, static_cast<unsigned short>(cfg.port));
-    acceptor.open(ep.protocol(), ec);
-    if (!ec) acceptor.set_option(tcp::acceptor::reuse_address(true), ec);
-    if (!ec) acceptor.bind(ep, ec);
-    if (!ec) acceptor.listen(asio::socket_base::max_listen_connections, ec);
-    if (ec) {
+    listen(acceptor, cfg.port, "output");
+    try {
+      listen(sdk_acceptor, cfg.sdk_port, "SDK");
+    } catch (...) {
       boost::system::error_code ignored;
       acceptor.close(ignored);
-      throw std::runtime_error("virtual terminal: cannot listen on " + cfg.host + ":" + std::to_string(cfg.port) + " (" + ec.message() + ")");
+      throw;
     }
     bound_port = acceptor.local_endpoint().port();
+    bound_sdk_port = sdk_acceptor.local_endpoint().port();
     {
       std::lock_guard lk(out_mu);
       outbox.clear();
@@ -479,7 +884,8 @@ struct VirtualTerminal::Impl {
       running = true;
     }
     work.emplace(asio::make_work_guard(io));
-    do_accept();
+    accept_loop<Session>(acceptor, sessions);
+    accept_loop<SdkSession>(sdk_acceptor, sdk_sessions);
     std::promise<void> done;
     io_done = done.get_future();
     io_thread = std::thread([this, done = std::move(done)]() mutable {
@@ -498,16 +904,21 @@ struct VirtualTerminal::Impl {
     asio::post(io, [this] {
       boost::system::error_code ignored;
       acceptor.close(ignored);
+      sdk_acceptor.close(ignored);
       const auto all = sessions;
       for (const auto& s : all) s->begin_close();
+      const auto sdk = sdk_sessions;
+      for (const auto& s : sdk) s->close();
     });
     work.reset();
     // A client that does not read would hold its write open forever: deadline.
     if (io_done.wait_for(std::chrono::seconds(2)) != std::future_status::ready) io.stop();
     io_thread.join();
     sessions.clear();  // the io thread is gone: safe to drop what is left
+    sdk_sessions.clear();
     boost::system::error_code ignored;
     acceptor.close(ignored);
+    sdk_acceptor.close(ignored);
   }
 };
 
@@ -521,11 +932,16 @@ int VirtualTerminal::port() const {
   return p != 0 ? p : impl_->cfg.port;
 }
 std::string VirtualTerminal::endpoint() const { return impl_->cfg.host + ":" + std::to_string(port()); }
+int VirtualTerminal::sdk_port() const {
+  const int p = impl_->bound_sdk_port.load();
+  return p != 0 ? p : impl_->cfg.sdk_port;
+}
+std::string VirtualTerminal::sdk_endpoint() const { return impl_->cfg.host + ":" + std::to_string(sdk_port()); }
 
 void VirtualTerminal::on_plate_motion(const PlateMotion& m) { impl_->on_motion(m); }
 
 void VirtualTerminal::set_mounting(core::AxisUp o) {
-  std::lock_guard lk(impl_->phys_mu);
+  std::lock_guard lk(impl_->mu);
   if (o == impl_->mount) return;
   impl_->mount = o;
   // A sample must not average two mountings: start a fresh interval now; the
@@ -534,12 +950,54 @@ void VirtualTerminal::set_mounting(core::AxisUp o) {
 }
 
 core::AxisUp VirtualTerminal::mounting() const {
-  std::lock_guard lk(impl_->phys_mu);
+  std::lock_guard lk(impl_->mu);
   return impl_->mount;
+}
+
+void VirtualTerminal::on_external_imu(const core::ImuIncrement& inc) {
+  std::lock_guard lk(impl_->mu);
+  if (impl_->active.source == TerminalImuSource::External) impl_->feed_nav(inc);
+}
+
+void VirtualTerminal::on_gnss(const GnssObservation& obs) {
+  std::lock_guard lk(impl_->mu);
+  impl_->navigator.add_gnss(obs);
+}
+
+SimulatorFeed VirtualTerminal::feed() {
+  SimulatorFeed f;
+  f.imu = [this](const core::ImuIncrement& inc) { on_external_imu(inc); };
+  f.gnss = [this](const GnssObservation& obs) { on_gnss(obs); };
+  return f;
 }
 
 const VirtualTerminalConfig& VirtualTerminal::config() const { return impl_->cfg; }
 std::uint64_t VirtualTerminal::sentences_sent() const { return impl_->sent.load(); }
+
+TerminalImuSource VirtualTerminal::imu_source() const {
+  std::lock_guard lk(impl_->mu);
+  return impl_->active.source;
+}
+TerminalOutputFormat VirtualTerminal::output_format() const {
+  std::lock_guard lk(impl_->mu);
+  return impl_->active.format;
+}
+double VirtualTerminal::output_rate_hz() const {
+  std::lock_guard lk(impl_->mu);
+  return impl_->active.rate_hz;
+}
+TerminalNavOutput VirtualTerminal::nav_output() const {
+  std::lock_guard lk(impl_->mu);
+  return impl_->navigator.output();
+}
+TerminalNavMode VirtualTerminal::nav_mode() const {
+  std::lock_guard lk(impl_->mu);
+  return impl_->navigator.mode();
+}
+void VirtualTerminal::set_nav_output_observer(std::function<void(const TerminalNavOutput&)> observer) {
+  std::lock_guard lk(impl_->mu);
+  impl_->observer = std::move(observer);
+}
 
 void VirtualTerminal::set_silent(bool silent) { impl_->silent = silent; }
 void VirtualTerminal::set_garbage(bool garbage) { impl_->garbage = garbage; }

@@ -1,6 +1,8 @@
 #include "navcal/drivers/formats/novatel.hpp"
 
+#include <algorithm>
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <string>
 
@@ -248,6 +250,80 @@ Parsed<core::ImuSample> parse_corrimudata(const NovatelLog& log, const NovatelIm
   s.accel_mps2 = {v[3] * k, v[4] * k, v[5] * k};
   s.temperature_c = core::NavEpoch::kNaN;
   return {s, {}};
+}
+
+// ---------------------------------------------------------------- output
+
+std::string_view ins_status_for(core::NavSolution s) {
+  return s == core::NavSolution::None ? "INS_ALIGNING" : "INS_SOLUTION_GOOD";
+}
+
+std::string_view position_type_for(core::NavSolution s) {
+  using S = core::NavSolution;
+  switch (s) {
+    case S::None: return "NONE";
+    case S::InertialOnly: return "INS";
+    case S::Dgnss: return "INS_PSRDIFF";
+    case S::RtkFloat: return "INS_RTKFLOAT";
+    case S::RtkFixed: return "INS_RTKFIXED";
+    case S::Single:
+    case S::Unknown: break;
+  }
+  return "INS_PSRSP";
+}
+
+namespace {
+
+// Fixed-point text; NaN (a field the epoch lacks) as 0, "-0.000" as "0.000".
+void put_fixed(std::string& out, double v, int decimals) {
+  if (!std::isfinite(v)) v = 0.0;
+  char buf[64];
+  const auto [p, ec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
+  std::string_view s(buf, ec == std::errc() ? static_cast<std::size_t>(p - buf) : 0);
+  if (!s.empty() && s.front() == '-' && s.find_first_not_of("-0.") == std::string_view::npos) s.remove_prefix(1);
+  out.append(s);
+  out.push_back(',');
+}
+
+}  // namespace
+
+std::string format_inspvaxa(const core::NavEpoch& e, const InspvaxExtra& x) {
+  const std::int64_t t_ms = (std::max<std::int64_t>(e.t, 0) + 500'000) / 1'000'000;
+  constexpr std::int64_t kMsPerWeek = core::kSecondsPerWeek * 1000;
+  std::string body;
+  body.reserve(320);
+  body.append("INSPVAXA,COM1,0,0.0,");
+  body.append(x.time_status);
+  body.push_back(',');
+  body.append(std::to_string(t_ms / kMsPerWeek));
+  body.push_back(',');
+  put_fixed(body, static_cast<double>(t_ms % kMsPerWeek) / 1000.0, 3);
+  body.append("00000000,0000,0;");
+  body.append(x.ins_status);
+  body.push_back(',');
+  body.append(x.pos_type);
+  body.push_back(',');
+  put_fixed(body, core::rad_to_deg(e.lat_rad), 11);
+  put_fixed(body, core::rad_to_deg(e.lon_rad), 11);
+  put_fixed(body, e.height_m - x.undulation_m, 4);
+  put_fixed(body, x.undulation_m, 4);
+  put_fixed(body, e.v_enu_mps.y(), 4);
+  put_fixed(body, e.v_enu_mps.x(), 4);
+  put_fixed(body, e.v_enu_mps.z(), 4);
+  put_fixed(body, core::rad_to_deg(e.roll_rad), 9);
+  put_fixed(body, core::rad_to_deg(e.pitch_rad), 9);
+  put_fixed(body, std::isfinite(e.heading_rad) ? core::rad_to_deg(e.heading_rad) : 0.0, 9);
+  put_fixed(body, x.sigma_position_enu_m.y(), 4);  // latitude σ: north
+  put_fixed(body, x.sigma_position_enu_m.x(), 4);  // longitude σ: east
+  put_fixed(body, x.sigma_position_enu_m.z(), 4);
+  put_fixed(body, x.sigma_velocity_enu_mps.y(), 4);
+  put_fixed(body, x.sigma_velocity_enu_mps.x(), 4);
+  put_fixed(body, x.sigma_velocity_enu_mps.z(), 4);
+  put_fixed(body, core::rad_to_deg(x.sigma_roll_rad), 4);
+  put_fixed(body, core::rad_to_deg(x.sigma_pitch_rad), 4);
+  put_fixed(body, core::rad_to_deg(x.sigma_azimuth_rad), 4);
+  body.append("0,0");
+  return novatel_frame(body);
 }
 
 }  // namespace navcal::drivers::formats

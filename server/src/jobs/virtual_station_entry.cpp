@@ -21,8 +21,11 @@ std::pair<std::string, int> split_endpoint(const std::string& ep) {
 
 nlohmann::json validation_truth(const drivers::emulators::VirtualTerminalConfig& c) {
   using namespace navcal::core;
-  const auto& g = c.gyro;
+  const auto& g = c.imu.gyro;
+  const auto& a = c.imu.accel;
   const auto L = [&](int i, int j) { return rad_to_arcsec(g.misalignment_rad(i, j)); };
+  const auto M = [&](int i, int j) { return rad_to_arcsec(a.misalignment_rad(i, j)); };
+  constexpr double mg = 1e-3 * kStandardGravity_mps2;
   return {{"terminal",
            {{"seed", c.seed},
             {"output_rate_hz", c.output_rate_hz},
@@ -34,7 +37,15 @@ nlohmann::json validation_truth(const drivers::emulators::VirtualTerminalConfig&
               {"bias_dph", {radps_to_dph(g.bias_radps[0]), radps_to_dph(g.bias_radps[1]), radps_to_dph(g.bias_radps[2])}},
               {"misalignment_arcsec",
                {{"yx", L(1, 0)}, {"zx", L(2, 0)}, {"xy", L(0, 1)}, {"zy", L(2, 1)}, {"xz", L(0, 2)}, {"yz", L(1, 2)}}},
-              {"arw_dpsh", radpssqrt_to_dpsh(g.arw_radpsqrts)}}}}}};
+              {"arw_dpsh", radpssqrt_to_dpsh(g.arw_radpsqrts)}}},
+            {"accel",
+             {{"scale_factor_ppm",
+               {ratio_to_ppm(a.scale_factor_error[0]), ratio_to_ppm(a.scale_factor_error[1]),
+                ratio_to_ppm(a.scale_factor_error[2])}},
+              {"bias_mg", {a.bias_mps2[0] / mg, a.bias_mps2[1] / mg, a.bias_mps2[2] / mg}},
+              {"misalignment_arcsec",
+               {{"yx", M(1, 0)}, {"zx", M(2, 0)}, {"xy", M(0, 1)}, {"zy", M(2, 1)}, {"xz", M(0, 2)}, {"yz", M(1, 2)}}},
+              {"vrw_mpsh", a.vrw_mpspsqrts * 60.0}}}}}};
 }
 
 std::shared_ptr<Station> virtual_station_entry(drivers::emulators::VirtualStation& vs) {

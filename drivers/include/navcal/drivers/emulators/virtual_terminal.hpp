@@ -1,46 +1,95 @@
 #pragma once
-// Virtual terminal, first form: senses the table plate's motion, the earth rate
-// and gravity at the lab through a seeded error model and streams $GTIMU
-// sentences (NMEA XOR checksum, "\r\n") at a fixed rate to every TCP client.
+// Virtual GNSS/INS terminal. It senses the table plate's motion, the earth rate
+// and gravity at the lab through its own full IMU error model
+// (core::ImuErrorModel through core::ImuSynthesizer: gyro and accelerometer
+// bias, scale factor, misalignment, random walks, bias instability, Table 1's
+// white noise; seeded), runs a GNSS/INS filter (terminal_navigator.hpp: initial
+// alignment, then core::GnssInsFilter) on the IMU it is told to use — its own,
+// or the simulator's fed through on_external_imu (§7.2.5.1 c) — aided by the
+// simulator's GNSS fixes (on_gnss), and streams one of
+//   $GTIMU    its own IMU, mean rates over each output period (as the real terminal);
+//   $GPFPD    the navigation solution (status byte per nmea0183.hpp: 0x01
+//             aligning, 0x02 inertial only, 0x03 GNSS-aided, 0x05 RTK-aided);
+//   #INSPVAXA the same as a NovAtel log (INS status / position type per
+//             novatel.hpp's ins_status_for / position_type_for; height written
+//             as MSL with undulation 0, i.e. the ellipsoidal height)
+// to every TCP client, at the output rate on whole multiples of the period in
+// GPS time. A navigation sentence carries the filter's state at the output
+// epoch, time-tagged with that IMU epoch (an increment straddling an output
+// epoch is split there, assuming a constant rate over it).
+//
+// The own IMU samples at the output rate while the output is $GTIMU and at
+// internal_imu_rate_hz otherwise; the navigation runs on whichever increments
+// the selected source gives (in GTIMU mode with the own IMU: the GTIMU samples).
+//
+// Control: the SDK server on its own port (terminal_sdk.hpp for the protocol).
+// A change of IMU source or output format/rate is applied, all of it at once, at
+// the next output epoch (a whole multiple of the current output period reached
+// by the own IMU's or the navigation's time line); RESET restarts the navigation
+// (a new alignment) at once.
+//
+// Threads: on_plate_motion (the table's physics thread), the feed() handlers
+// (the simulator's thread) and the SDK (the io thread) may run concurrently;
+// they share one lock. Output is handed to the io thread and never blocks them.
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
-#include "navcal/core/imu_error_model.hpp"
+#include "navcal/core/imu_synthesis.hpp"
 #include "navcal/core/orientation.hpp"
 #include "navcal/drivers/emulators/plate_motion.hpp"
+#include "navcal/drivers/emulators/simulator_feed.hpp"
+#include "navcal/drivers/emulators/terminal_navigator.hpp"
+#include "navcal/drivers/emulators/terminal_sdk.hpp"
 
 namespace navcal::drivers::emulators {
 
 struct VirtualTerminalConfig {
   std::string host = "127.0.0.1";
-  int port = 0;                       ///< 0 = pick a free port
-  double output_rate_hz = 100.0;
-  double latitude_rad = 0.0;          ///< the lab's latitude (earth rate, gravity)
+  int port = 0;                       ///< output stream; 0 = pick a free port
+  int sdk_port = 0;                   ///< SDK control server; 0 = pick a free port
+  TerminalOutputFormat output_format = TerminalOutputFormat::Gtimu;
+  double output_rate_hz = 100.0;      ///< 1…2000 Hz for GTIMU, 1…200 Hz for GPFPD / INSPVAXA
+  TerminalImuSource imu_source = TerminalImuSource::Internal;
+  double internal_imu_rate_hz = 200.0;  ///< own IMU sample rate while the output is a navigation format (1…2000)
+  double latitude_rad = 0.0;          ///< the lab's latitude (earth rate, gravity; position when aligning without GNSS)
+  double longitude_rad = 0.0;         ///< the lab's longitude (position when aligning without GNSS)
   double height_m = 0.0;
   std::uint64_t seed = 1;
-  core::GyroErrorModel gyro;
-  Eigen::Vector3d accel_bias_mps2 = Eigen::Vector3d::Zero();
+  core::ImuErrorModel imu;            ///< the terminal's own IMU
   double temperature_c = 41.0;
+  /// Navigation: the IMU grade the filter expects, lever arm, alignment. Its
+  /// fallback position is replaced by latitude/longitude/height above.
+  TerminalNavConfig nav;
+  std::string serial_number = "VT-000001";  ///< IDN reply (letters, digits, '-')
 };
 
-/// Reads {"seed", "gyro": {"scale_factor_ppm": [..3], "bias_dph": [..3],
-/// "misalignment_arcsec": {"yx","zx","xy","zy","xz","yz"}, "arw_dpsh"}} into a config
-/// (other fields keep their defaults). Throws std::invalid_argument naming the field.
+/// Reads {"seed", "output_format" ("GTIMU"|"GPFPD"|"INSPVAXA"), "output_rate_hz",
+/// "imu_source" ("INTERNAL"|"EXTERNAL"), "internal_imu_rate_hz", "sdk_port",
+/// "latitude_deg", "longitude_deg", "height_m", "temperature_c",
+/// "gyro": {…}, "accel": {…} (exactly as E.json, formats::imu_error_model_from_json),
+/// "filter_imu": {"gyro": {…}, "accel": {…}} (the grade the filter expects, E.json form),
+/// "lever_arm_m": [x, y, z] (body frame), "gyrocompass_s"} into a config. Absent
+/// fields keep the base's values (each error term of gyro/accel separately).
+/// Throws std::invalid_argument naming the field.
 VirtualTerminalConfig virtual_terminal_config_from_json(const std::string& json_text, VirtualTerminalConfig base = {});
 
 class VirtualTerminal {
  public:
+  /// Validates the config (std::invalid_argument naming the problem).
   explicit VirtualTerminal(VirtualTerminalConfig cfg);
   ~VirtualTerminal();
   VirtualTerminal(const VirtualTerminal&) = delete;
   VirtualTerminal& operator=(const VirtualTerminal&) = delete;
 
-  void start();          ///< listen and accept clients (throws std::runtime_error)
+  void start();          ///< listen (stream and SDK ports) and accept clients (throws std::runtime_error)
   void stop() noexcept;
   int port() const;
   std::string endpoint() const;
+  int sdk_port() const;
+  std::string sdk_endpoint() const;
 
   /// The physics thread's hook: feed every plate motion step, in order.
   void on_plate_motion(const PlateMotion& m);
@@ -48,8 +97,27 @@ class VirtualTerminal {
   void set_mounting(core::AxisUp o);
   core::AxisUp mounting() const;
 
+  /// The external IMU input: the simulator's increments, in time order (used while the source is EXTERNAL).
+  void on_external_imu(const core::ImuIncrement& inc);
+  /// The terminal's GNSS receiver: each fix at its time tag.
+  void on_gnss(const GnssObservation& obs);
+  /// Both handlers bound to this terminal (it must outlive the feed).
+  SimulatorFeed feed();
+
   const VirtualTerminalConfig& config() const;
   std::uint64_t sentences_sent() const;
+
+  /// The settings in effect (a pending SDK change shows once applied).
+  TerminalImuSource imu_source() const;
+  TerminalOutputFormat output_format() const;
+  double output_rate_hz() const;
+  /// The navigation state now (at the time of the last increment used).
+  TerminalNavOutput nav_output() const;
+  TerminalNavMode nav_mode() const;
+  /// Called at every navigation output epoch with what is sent (also while
+  /// silent), on the feeding thread under the terminal's lock: it must not
+  /// call the terminal back.
+  void set_nav_output_observer(std::function<void(const TerminalNavOutput&)> observer);
 
   /// Faults: stop talking (until cleared) / emit garbage lines between sentences.
   void set_silent(bool silent);

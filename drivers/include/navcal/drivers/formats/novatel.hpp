@@ -13,6 +13,7 @@
 // CORRIMUDATA; RAWIMU's z, −y, x order is undone here).
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <string_view>
 
 #include "navcal/core/imu_sample.hpp"
@@ -72,5 +73,36 @@ Parsed<core::ImuSample> parse_rawimu(const NovatelLog& log, const NovatelImuScal
 /// CORRIMUDATAA: week, seconds, pitch rate (x), roll rate (y), yaw rate (z),
 /// lateral (x), longitudinal (y), vertical (z) acceleration.
 Parsed<core::ImuSample> parse_corrimudata(const NovatelLog& log, const NovatelImuScale& scale);
+
+// ---------------------------------------------------------------- output
+
+/// The INS status and position type a terminal writes for a solution, chosen
+/// so that parse_inspvax gives the same solution back: None → INS_ALIGNING /
+/// NONE; InertialOnly → INS_SOLUTION_GOOD / INS; Single → INS_PSRSP; Dgnss →
+/// INS_PSRDIFF; RtkFloat → INS_RTKFLOAT; RtkFixed → INS_RTKFIXED; Unknown →
+/// INS_SOLUTION_GOOD / INS_PSRSP.
+std::string_view ins_status_for(core::NavSolution s);
+std::string_view position_type_for(core::NavSolution s);
+
+/// The INSPVAX fields a NavEpoch does not carry.
+struct InspvaxExtra {
+  std::string_view ins_status = "INS_SOLUTION_GOOD";
+  std::string_view pos_type = "INS_PSRSP";
+  std::string_view time_status = "FINESTEERING";
+  double undulation_m = 0.0;  ///< geoid above ellipsoid; the height field is MSL = ellipsoidal − undulation
+  Eigen::Vector3d sigma_position_enu_m = Eigen::Vector3d::Zero();    ///< 1σ east, north, up [m]
+  Eigen::Vector3d sigma_velocity_enu_mps = Eigen::Vector3d::Zero();  ///< 1σ east, north, up [m/s]
+  double sigma_roll_rad = 0.0, sigma_pitch_rad = 0.0, sigma_azimuth_rad = 0.0;
+};
+
+/// Formats an epoch as an #INSPVAXA log with its CRC and "\r\n": header time
+/// (week, seconds with 3 decimals) from e.t, then INS status, position type,
+/// lat/lon (11 decimals, degrees), MSL height and undulation (4), north, east,
+/// up velocity (4), roll, pitch, azimuth (9, degrees), the twelve σ (4; NaN
+/// written as 0), extended solution status 0 and time since update 0. Fields a
+/// record cannot leave empty are written as 0 when the epoch has them NaN (a
+/// terminal before its first solution, which the INS status then says).
+/// parse_inspvax(check_novatel(line)) gives e back to the written precision.
+std::string format_inspvaxa(const core::NavEpoch& e, const InspvaxExtra& extra = {});
 
 }  // namespace navcal::drivers::formats
