@@ -6,7 +6,7 @@
 #
 # Targets are named as in fuzz/CMakeLists.txt without the fuzz_ prefix
 # (gtimu nmea0183 novatel sbg_text navcal_csv record_reader turntable_record
-# caltt3 terminal_stream); all of them when none is given. Targets run one at a
+# caltt3 terminal_stream gsim_imu_frame); all of them when none is given. Targets run one at a
 # time. Working corpora grow in build/fuzz/corpus-work/<target> (the seeds in
 # fuzz/corpus/ are only read), crash/timeout/OOM inputs are written to
 # build/fuzz/artifacts/<target>/, full logs to build/fuzz/logs/<target>.log.
@@ -23,7 +23,7 @@ if ! [[ "$seconds" =~ ^[0-9]+$ ]] || [ "$seconds" -lt 1 ]; then
   exit 2
 fi
 
-all_targets=(gtimu nmea0183 novatel sbg_text navcal_csv record_reader turntable_record caltt3 terminal_stream)
+all_targets=(gtimu nmea0183 novatel sbg_text navcal_csv record_reader turntable_record caltt3 terminal_stream gsim_imu_frame)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all_targets[@]}")
 for t in "${targets[@]}"; do

@@ -17,6 +17,7 @@ set(NAVCAL_FUZZ_TARGETS
   turntable_record  # parse_turntable_record
   caltt3         # decode_f32/i32/u32 in every word order
   terminal_stream   # detail::TerminalStream::push_bytes and counters
+  gsim_imu_frame    # GsimImuFrameDecoder (the simulator's binary IMU frame)
 )
 
 add_custom_target(navcal_fuzz)

@@ -193,4 +193,37 @@ core::ImuErrorModel imu_error_model_from_json(const std::string& text, const std
   return m;
 }
 
+
+std::string imu_error_model_to_json(const core::ImuErrorModel& m) {
+  const auto vec = [](const Eigen::Vector3d& v, double scale) { return json::array({v[0] * scale, v[1] * scale, v[2] * scale}); };
+  const auto mis = [](const Eigen::Matrix3d& L) {
+    const double k = core::rad_to_arcsec(1.0);
+    return json{{"yx", L(1, 0) * k}, {"zx", L(2, 0) * k}, {"xy", L(0, 1) * k}, {"zy", L(2, 1) * k}, {"xz", L(0, 2) * k}, {"yz", L(1, 2) * k}};
+  };
+  constexpr double mg = 1e-3 * core::kStandardGravity_mps2;
+  const double dph = core::radps_to_dph(1.0);
+  json j;
+  j["gyro"] = json{{"scale_factor_ppm", vec(m.gyro.scale_factor_error, 1e6)},
+                   {"bias_dph", vec(m.gyro.bias_radps, dph)},
+                   {"misalignment_arcsec", mis(m.gyro.misalignment_rad)},
+                   {"arw_dpsh", core::radpssqrt_to_dpsh(m.gyro.arw_radpsqrts)},
+                   {"bias_white_dph", m.gyro_noise.bias_white_sigma * dph},
+                   {"scale_factor_white_ppm", core::ratio_to_ppm(m.gyro_noise.scale_factor_white_sigma)},
+                   {"misalignment_white_arcsec", core::rad_to_arcsec(m.gyro_noise.misalignment_white_sigma_rad)},
+                   {"bias_instability_dph", m.gyro_noise.bias_instability_sigma * dph},
+                   {"bias_instability_tau_s", m.gyro_noise.bias_instability_tau_s},
+                   {"rrw_dphsh", m.gyro_noise.random_walk * 60.0 * dph}};
+  j["accel"] = json{{"scale_factor_ppm", vec(m.accel.scale_factor_error, 1e6)},
+                    {"bias_mg", vec(m.accel.bias_mps2, 1.0 / mg)},
+                    {"misalignment_arcsec", mis(m.accel.misalignment_rad)},
+                    {"vrw_mpsh", m.accel.vrw_mpspsqrts * 60.0},
+                    {"bias_white_mg", m.accel_noise.bias_white_sigma / mg},
+                    {"scale_factor_white_ppm", core::ratio_to_ppm(m.accel_noise.scale_factor_white_sigma)},
+                    {"misalignment_white_arcsec", core::rad_to_arcsec(m.accel_noise.misalignment_white_sigma_rad)},
+                    {"bias_instability_mg", m.accel_noise.bias_instability_sigma / mg},
+                    {"bias_instability_tau_s", m.accel_noise.bias_instability_tau_s},
+                    {"random_walk_mpssh", m.accel_noise.random_walk * 60.0}};
+  return j.dump();
+}
+
 }  // namespace navcal::drivers::formats

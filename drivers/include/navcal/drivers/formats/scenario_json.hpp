@@ -42,4 +42,9 @@ core::Scenario scenario_from_json(const std::string& text, const std::string& so
 core::ImuErrorModel imu_error_model_from_json(const std::string& text, const std::string& source,
                                               std::optional<std::uint64_t>& seed);
 
+/// The E.json document of an error model (the inverse of imu_error_model_from_json,
+/// without a seed): °/h, ppm, arc-seconds, mg at this edge. Round-trips to the
+/// same model within floating-point rounding of the unit conversions.
+std::string imu_error_model_to_json(const core::ImuErrorModel& m);
+
 }  // namespace navcal::drivers::formats
