@@ -1,11 +1,13 @@
-// navcal emulate turntable|terminal: one virtual device on its own, speaking its
+// navcal emulate turntable|simulator|terminal: one virtual device on its own, speaking its
 // wire protocol to anyone who connects, so a lab can test its own software
 // against it and tests can exercise each protocol from outside.
 //   turntable: the CALTT-3 Modbus TCP server (three axes, gimbal kinematics,
 //              watchdog on wall-clock time: it supervises the link, not the physics);
-//   terminal:  $GTIMU sentences ("\r\n"-terminated, NMEA checksum) to every TCP
-//              client, from a terminal level and at rest on the bench.
-// Both run until SIGINT or SIGTERM.
+//   simulator: the GSIM/1 server (JSON lines) with the simulated IMU's output port;
+//   terminal:  $GTIMU, $GPFPD or #INSPVAXA ("\r\n"-terminated) to every TCP
+//              client, from a terminal level and at rest on the bench, with its
+//              SDK control port.
+// All run until SIGINT or SIGTERM.
 #include <pthread.h>
 
 #include <cmath>
@@ -20,6 +22,7 @@
 #include "cli.hpp"
 #include "navcal/core/orientation.hpp"
 #include "navcal/core/units.hpp"
+#include "navcal/drivers/emulators/gsim_emulator.hpp"
 #include "navcal/drivers/emulators/resting_plate.hpp"
 #include "navcal/drivers/emulators/turntable_emulator.hpp"
 #include "navcal/drivers/emulators/virtual_clock.hpp"
@@ -150,16 +153,45 @@ int emulate_terminal(int argc, char** argv) {
   return rc;
 }
 
+
+int emulate_simulator(int argc, char** argv) {
+  auto f = parse_flags(argc, argv, 3, {"--listen", "--imu-listen", "--speed"}, {"--no-imu-port"});
+  if (!f.count("--listen")) throw UsageError("emulate simulator needs --listen HOST:PORT (port 0 picks a free one)");
+  if (f.count("--imu-listen") && f.count("--no-imu-port")) throw UsageError("--imu-listen and --no-imu-port exclude each other");
+  drivers::emulators::GsimEmulatorConfig cfg;
+  std::tie(cfg.host, cfg.port) = parse_listen(f["--listen"]);
+  if (f.count("--no-imu-port")) {
+    cfg.imu_port = -1;
+  } else if (f.count("--imu-listen")) {
+    std::string imu_host;
+    std::tie(imu_host, cfg.imu_port) = parse_listen(f["--imu-listen"]);
+    if (imu_host != cfg.host) throw UsageError("--imu-listen must use the same host as --listen (" + cfg.host + ")");
+  }
+  const double speed = speed_flag(f);
+  const sigset_t sigs = block_shutdown_signals();
+  auto clock = std::make_shared<drivers::emulators::VirtualClock>(speed, drivers::emulators::gps_now_from_system_clock());
+  drivers::emulators::GsimEmulator sim(cfg, clock);
+  try {
+    sim.start();
+  } catch (const std::exception& e) {
+    throw InputError("emulate simulator: cannot listen on " + f["--listen"] + ": " + e.what());
+  }
+  std::cout << "navcal: simulator emulator (gsim-1, JSON lines over TCP) listening on " << sim.endpoint();
+  if (cfg.imu_port >= 0) std::cout << ", simulated IMU output on " << sim.imu_endpoint();
+  std::cout << ", " << speed << "× real time" << std::endl;
+  const int rc = wait_for_shutdown(sigs, "simulator emulator");
+  sim.stop();
+  return rc;
+}
 }  // namespace
 
 int cmd_emulate(int argc, char** argv) {
   const std::string what = argc > 2 ? argv[2] : "";
   if (what == "turntable") return emulate_turntable(argc, argv);
   if (what == "terminal") return emulate_terminal(argc, argv);
-  if (what == "simulator")
-    throw UsageError("emulate simulator: the GSIM/1 simulator emulator is not part of navcal yet (turntable and terminal are)");
-  throw UsageError(what.empty() ? "emulate needs turntable or terminal"
-                                : "unknown device '" + what + "' (use turntable or terminal)");
+  if (what == "simulator") return emulate_simulator(argc, argv);
+  throw UsageError(what.empty() ? "emulate needs turntable, simulator or terminal"
+                                : "unknown device '" + what + "' (use turntable, simulator or terminal)");
 }
 
 }  // namespace navcal::cli

@@ -120,11 +120,18 @@ Usage:
       The virtual rate table alone: a CALTT-3 Modbus TCP server (three axes,
       acceleration-limited servos, gimbal kinematics) for any client; its watchdog
       runs on wall-clock time. Port 0 picks a free port (printed). Until SIGINT/SIGTERM.
+  navcal emulate simulator --listen HOST:PORT [--imu-listen HOST:PORT | --no-imu-port] [--speed N]
+      The virtual GNSS/INS joint simulator alone: a GSIM/1 server (one JSON object
+      per line: LOAD a scenario, IMU_CONFIG, GNSS_CONFIG, ARM, RUN, STOP, SIGNAL,
+      POWER, GET_TIME, SUBSCRIBE to the 200 Hz truth and 1 PPS) and the simulated
+      IMU's output ("cable") port, paced at its baud rate. Until SIGINT/SIGTERM.
   navcal emulate terminal --listen HOST:PORT [--speed N] [--rate-hz 100] [--latitude-deg 39.9]
                           [--height-m M] [--errors E.json] [--mount +z] [--heading-deg 90] [--seed N]
       The virtual terminal alone, level and at rest on the bench (plate x at
-      --heading-deg from north, the body axis --mount up): $GTIMU sentences, "\r\n"
-      terminated, to every TCP client; --errors takes the --virtual-terminal model.
+      --heading-deg from north, the body axis --mount up): $GTIMU, $GPFPD or
+      #INSPVAXA, "\r\n" terminated, to every TCP client, and its SDK control port
+      ($NCSDK: IMU INTERNAL/EXTERNAL, OUTPUT format and rate, STATUS, RESET);
+      --errors takes the --virtual-terminal model and settings.
   navcal convert --from auto|gpfpd|inspvax|sbg|nmea|csv --to csv IN OUT [--imu-out FILE]
       Any supported record → navcal CSV, one row per epoch; damaged lines give no
       row and are counted on stderr.

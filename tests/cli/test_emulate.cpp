@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -199,8 +200,52 @@ TEST(Emulate, TurntableAnswersModbusTcp) {
     const int rc = std::system(cmd.c_str());
     EXPECT_EQ(WEXITSTATUS(rc), 2) << bad;
   }
-  const int rc = std::system((std::string("'") + NAVCAL_BIN + "' emulate simulator --listen 127.0.0.1:0 >/dev/null 2>&1").c_str());
-  EXPECT_EQ(WEXITSTATUS(rc), 2) << "the simulator emulator is not there: said so";
+}
+
+// Guards: the standalone simulator answers GSIM/1 on its control port (a JSON
+// line per request, the reply naming the request id and the state), refuses a
+// command in the wrong state naming it, has its IMU port open, and stops cleanly.
+TEST(Emulate, SimulatorAnswersGsim1) {
+  Emulator e({"emulate", "simulator", "--listen", "127.0.0.1:0", "--speed", "10"});
+  const std::string banner = e.first_line();
+  const int port = port_of(banner);
+  ASSERT_GT(port, 0) << banner;
+  EXPECT_NE(banner.find("gsim-1"), std::string::npos) << banner;
+  const auto imu_at = banner.find("IMU output on 127.0.0.1:");
+  ASSERT_NE(imu_at, std::string::npos) << banner;
+  const int imu_port = port_of(banner.substr(imu_at));
+  ASSERT_GT(imu_port, 0) << banner;
+  const int imu = connect_to(imu_port);
+  EXPECT_GE(imu, 0) << "the IMU output port accepts a connection";
+  if (imu >= 0) close(imu);
+
+  const int s = connect_to(port);
+  ASSERT_GE(s, 0);
+  const std::string reqs = "{\"id\": 7, \"cmd\": \"IDN\"}\n{\"id\": 8, \"cmd\": \"RUN\"}\n";
+  ASSERT_EQ(send(s, reqs.data(), reqs.size(), 0), static_cast<ssize_t>(reqs.size()));
+  std::string got;
+  while (std::count(got.begin(), got.end(), '\n') < 2) {
+    const std::string more = read_some(s, 1);
+    if (more.empty()) break;
+    got += more;
+  }
+  close(s);
+  std::stringstream lines(got);
+  std::string idn, run;
+  std::getline(lines, idn);
+  std::getline(lines, run);
+  EXPECT_NE(idn.find("\"id\":7"), std::string::npos) << idn;
+  EXPECT_NE(idn.find("\"ok\":true"), std::string::npos) << idn;
+  EXPECT_NE(idn.find("GSIM-1"), std::string::npos) << idn;
+  EXPECT_NE(run.find("\"id\":8"), std::string::npos) << run;
+  EXPECT_NE(run.find("\"ok\":false"), std::string::npos) << run;
+  EXPECT_NE(run.find("RUN needs state armed"), std::string::npos) << run;
+  EXPECT_EQ(e.stop(), 0);
+
+  for (const char* bad : {"--speed 0", "--imu-listen 127.0.0.1:0 --no-imu-port", "--imu-listen 10.1.2.3:0"}) {
+    const std::string cmd = std::string("'") + NAVCAL_BIN + "' emulate simulator --listen 127.0.0.1:0 " + bad + " >/dev/null 2>&1";
+    EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 2) << bad;
+  }
 }
 
 }  // namespace

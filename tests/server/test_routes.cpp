@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 #include <thread>
 #include <utility>
@@ -190,6 +191,14 @@ TEST_F(RoutesTest, BearerTokenWorks) {
     EXPECT_EQ(st1["devices"][0]["kind"], "turntable");
     EXPECT_EQ(st1["devices"][0]["protocol"], "caltt-3");
     EXPECT_TRUE(st1["devices"][0]["endpoint"].get<std::string>().starts_with("127.0.0.1:")) << st1.dump();
+    // Every device of the virtual station is listed with its protocol and endpoint.
+    std::set<std::string> protocols;
+    for (const json& d : st1["devices"]) {
+      protocols.insert(d["kind"].get<std::string>() + "/" + d["protocol"].get<std::string>());
+      EXPECT_TRUE(d["endpoint"].get<std::string>().starts_with("127.0.0.1:")) << d.dump();
+    }
+    for (const char* p : {"terminal/gtimu-tcp", "terminal/ncsdk-tcp", "simulator/gsim-1", "simulator/gsim-imu-tcp"})
+      EXPECT_TRUE(protocols.count(p)) << p << " missing from " << st1["devices"].dump();
   }
   expect_problem(get("/api/v1/stations/bench-9", bearer()), 404);
 

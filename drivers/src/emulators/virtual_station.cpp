@@ -16,10 +16,13 @@ core::GpsTimeNs gps_now_from_system_clock() {
 VirtualStation::VirtualStation(VirtualStationConfig cfg) : cfg_(std::move(cfg)) {
   cfg_.terminal.latitude_rad = cfg_.latitude_rad;
   cfg_.terminal.height_m = cfg_.height_m;
+  cfg_.terminal.longitude_rad = cfg_.longitude_rad;
   clock_ = std::make_shared<VirtualClock>(cfg_.speed, gps_now_from_system_clock());
   terminal_ = std::make_unique<VirtualTerminal>(cfg_.terminal);
   turntable_ = std::make_unique<TurntableEmulator>(cfg_.turntable, clock_);
   turntable_->on_motion([t = terminal_.get()](const PlateMotion& m) { t->on_plate_motion(m); });
+  simulator_ = std::make_unique<GsimEmulator>(cfg_.simulator, clock_);
+  simulator_->set_feed(terminal_->feed());
   fixture_ = std::make_unique<VirtualFixture>(*terminal_);
 }
 
@@ -28,13 +31,26 @@ VirtualStation::~VirtualStation() { stop(); }
 void VirtualStation::start() {
   if (started_) return;
   terminal_->start();
-  turntable_->start();
+  try {
+    turntable_->start();
+    try {
+      simulator_->start();
+    } catch (...) {
+      turntable_->stop();
+      throw;
+    }
+  } catch (...) {
+    terminal_->stop();
+    throw;
+  }
   started_ = true;
 }
 
 void VirtualStation::stop() noexcept {
   if (!started_) return;
-  turntable_->stop();  // physics first: no more motion reaches the terminal
+  // The producers first: no more motion or simulator feed reaches the terminal.
+  simulator_->stop();
+  turntable_->stop();
   terminal_->stop();
   started_ = false;
 }

@@ -1,10 +1,12 @@
 #include "navcal/server/jobs/virtual_station_entry.hpp"
 
+#include <cctype>
 #include <string>
 #include <tuple>
 #include <utility>
 
 #include "navcal/core/units.hpp"
+#include "navcal/drivers/formats/scenario_json.hpp"
 #include "navcal/drivers/modbus_turntable.hpp"
 #include "navcal/drivers/tcp_terminal_link.hpp"
 
@@ -20,32 +22,18 @@ std::pair<std::string, int> split_endpoint(const std::string& ep) {
 }  // namespace
 
 nlohmann::json validation_truth(const drivers::emulators::VirtualTerminalConfig& c) {
-  using namespace navcal::core;
-  const auto& g = c.imu.gyro;
-  const auto& a = c.imu.accel;
-  const auto L = [&](int i, int j) { return rad_to_arcsec(g.misalignment_rad(i, j)); };
-  const auto M = [&](int i, int j) { return rad_to_arcsec(a.misalignment_rad(i, j)); };
-  constexpr double mg = 1e-3 * kStandardGravity_mps2;
-  return {{"terminal",
-           {{"seed", c.seed},
-            {"output_rate_hz", c.output_rate_hz},
-            {"gyro",
-             {{"scale_factor_ppm",
-               {ratio_to_ppm(g.scale_factor_error[0]), ratio_to_ppm(g.scale_factor_error[1]),
-                ratio_to_ppm(g.scale_factor_error[2])}},
-              {"K", {1 + g.scale_factor_error[0], 1 + g.scale_factor_error[1], 1 + g.scale_factor_error[2]}},
-              {"bias_dph", {radps_to_dph(g.bias_radps[0]), radps_to_dph(g.bias_radps[1]), radps_to_dph(g.bias_radps[2])}},
-              {"misalignment_arcsec",
-               {{"yx", L(1, 0)}, {"zx", L(2, 0)}, {"xy", L(0, 1)}, {"zy", L(2, 1)}, {"xz", L(0, 2)}, {"yz", L(1, 2)}}},
-              {"arw_dpsh", radpssqrt_to_dpsh(g.arw_radpsqrts)}}},
-            {"accel",
-             {{"scale_factor_ppm",
-               {ratio_to_ppm(a.scale_factor_error[0]), ratio_to_ppm(a.scale_factor_error[1]),
-                ratio_to_ppm(a.scale_factor_error[2])}},
-              {"bias_mg", {a.bias_mps2[0] / mg, a.bias_mps2[1] / mg, a.bias_mps2[2] / mg}},
-              {"misalignment_arcsec",
-               {{"yx", M(1, 0)}, {"zx", M(2, 0)}, {"xy", M(0, 1)}, {"zy", M(2, 1)}, {"xz", M(0, 2)}, {"yz", M(1, 2)}}},
-              {"vrw_mpsh", a.vrw_mpspsqrts * 60.0}}}}}};
+  // Every term of the terminal's own IMU, in the E.json form it is configured with.
+  nlohmann::json terminal = nlohmann::json::parse(drivers::formats::imu_error_model_to_json(c.imu));
+  const auto& k = c.imu.gyro.scale_factor_error;
+  terminal["gyro"]["K"] = {1 + k[0], 1 + k[1], 1 + k[2]};
+  terminal["seed"] = c.seed;
+  terminal["output_format"] = std::string(drivers::emulators::to_string(c.output_format));
+  terminal["output_rate_hz"] = c.output_rate_hz;
+  terminal["imu_source"] = std::string(drivers::emulators::to_string(c.imu_source));
+  // The grade its navigation filter is tuned for, and where its GNSS antenna sits.
+  terminal["filter_imu"] = nlohmann::json::parse(drivers::formats::imu_error_model_to_json(c.nav.filter_imu));
+  terminal["lever_arm_m"] = {c.nav.lever_arm_b_m[0], c.nav.lever_arm_b_m[1], c.nav.lever_arm_b_m[2]};
+  return {{"terminal", terminal}};
 }
 
 std::shared_ptr<Station> virtual_station_entry(drivers::emulators::VirtualStation& vs) {
@@ -58,7 +46,16 @@ std::shared_ptr<Station> virtual_station_entry(drivers::emulators::VirtualStatio
   st->height_m = cfg.height_m;
   st->inner_rate_limit_radps = core::dps_to_radps(cfg.turntable.rate_limit_dps[0]);
   const std::string tt = vs.turntable_endpoint(), term = vs.terminal_endpoint();
-  st->devices = {{"turntable", "caltt-3", tt}, {"terminal", "gtimu-tcp", term}};
+  // Every device an outside client can talk to directly. The terminal's stream is
+  // named by the format it starts with (its SDK link can change it).
+  std::string stream = std::string(drivers::emulators::to_string(vs.terminal().config().output_format)) + "-tcp";
+  for (auto& ch : stream) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  st->devices = {{"turntable", "caltt-3", tt},
+                 {"terminal", stream, term},
+                 {"terminal", "ncsdk-tcp", vs.terminal_sdk_endpoint()},
+                 {"simulator", "gsim-1", vs.simulator_endpoint()}};
+  if (const std::string imu = vs.simulator_imu_endpoint(); !imu.empty())
+    st->devices.push_back({"simulator", "gsim-imu-tcp", imu});  // the IMU "cable": $GTIMU or binary frames, per IMU_CONFIG
   st->make_turntable = [tt] {
     drivers::ModbusTurntableConfig c;
     std::tie(c.host, c.port) = split_endpoint(tt);
