@@ -390,7 +390,7 @@ struct VirtualTerminal::Impl {
   bool nav_out_valid = false;
   core::GpsTimeNs nav_next_out = 0;  ///< next output epoch on the navigation's time line
 
-  std::atomic<bool> silent{false}, garbage{false};
+  std::atomic<bool> silent{false}, garbage{false}, garbage_only{false};
   std::atomic<std::uint64_t> sent{0}, slow_clients_dropped{0}, outbox_dropped{0};
 
   // ── hand-over to the io thread ──
@@ -617,8 +617,13 @@ struct VirtualTerminal::Impl {
     }
   }
 
-  /// One sentence, with garbage before it when that fault is on.
+  /// One sentence, with garbage before it when that fault is on; only junk in
+  /// its place under the garbage-only fault.
   void send_line(std::string&& line) {
+    if (garbage_only.load()) {
+      deliver(junk_line_for(line), 0);
+      return;
+    }
     if (garbage.load()) {
       std::string text = garbage_for(line);
       text += line;
@@ -816,7 +821,21 @@ struct VirtualTerminal::Impl {
   /// so the good sentences themselves are never damaged.
   std::string garbage_for(const std::string& line) {
     std::uniform_int_distribution<int> kind(0, 9);
-    const int k = kind(garbage_rng);
+    return junk_of_kind(kind(garbage_rng), line);
+  }
+
+  /// One junk line to send instead of `line` (the garbage-only fault): one of
+  /// the kinds of garbage_for, never nothing, always ending in a newline so
+  /// each is a line of its own.
+  std::string junk_line_for(const std::string& line) {
+    std::uniform_int_distribution<int> kind(0, 4);
+    std::string junk = junk_of_kind(kind(garbage_rng), line);
+    if (junk.empty() || junk.back() != '\n') junk += "\r\n";
+    return junk;
+  }
+
+  /// Junk of kind `k` (0…4 as below; any other: nothing) made from `line`.
+  std::string junk_of_kind(int k, const std::string& line) {
     const auto star = line.find('*');
     switch (k) {
       case 0: {  // random bytes, shorter than any line cap
@@ -1001,5 +1020,6 @@ void VirtualTerminal::set_nav_output_observer(std::function<void(const TerminalN
 
 void VirtualTerminal::set_silent(bool silent) { impl_->silent = silent; }
 void VirtualTerminal::set_garbage(bool garbage) { impl_->garbage = garbage; }
+void VirtualTerminal::set_garbage_only(bool garbage_only) { impl_->garbage_only = garbage_only; }
 
 }  // namespace navcal::drivers::emulators

@@ -213,8 +213,11 @@ struct JobService::Impl {
 
     Recorder recorder(samples, job.id, "terminal.imu");
     std::string final_state = "failed", final_message;
+    // Outlives the step (the guard inside stops it first) so that a failure can
+    // say whether the station could still command the table.
+    std::unique_ptr<drivers::Turntable> table;
     try {
-      auto table = st.make_turntable();
+      table = st.make_turntable();
       table->connect();
       drivers::TableSafeGuard guard(*table);  // table stopped on every exit path
       auto terminal = st.make_terminal();
@@ -251,6 +254,9 @@ struct JobService::Impl {
       final_message = e.what();
     } catch (const drivers::DeviceError& e) {
       final_message = e.what();
+      // Nothing the station sends reaches a table whose link is lost: say what stops it.
+      if (table && table->link_state() == drivers::LinkState::LinkLost)
+        final_message += "; the station can no longer command the table: its own watchdog decelerates every axis to rest";
     } catch (const std::exception& e) {
       final_message = std::string("the procedure failed: ") + e.what();
     }
@@ -261,6 +267,7 @@ struct JobService::Impl {
       final_state = "failed";
       final_message += std::string("; and the last samples could not be stored: ") + e.what();
     }
+    table.reset();  // the step's guard has stopped it: close the link
     if (final_state != "done") final_message += " (" + std::to_string(recorder.count()) + " samples kept in the record)";
     jobs.set_state(job.id, final_state, final_message);
     if (final_state == "done") jobs.set_progress(job.id, 1.0, final_message);

@@ -1,8 +1,48 @@
 #include "navcal/server/jobs/procedure.hpp"
 
+#include <cstdio>
+
 #include "navcal/drivers/device_error.hpp"
 
 namespace navcal::server::jobs {
+namespace {
+
+/// Why no sample came for `silence_ms`, from the link's counters at the start
+/// (`before`) and at the end (`after`) of that wait: nothing at all arrived (the
+/// terminal is off or its cable is out), bytes arrived but no line was framed (a
+/// wrong baud rate), every line was rejected (said how many and for what), or
+/// only navigation solutions came (the terminal's output is not its IMU).
+std::string terminal_silence(const drivers::LinkCounters& before, const drivers::LinkCounters& after, int silence_ms) {
+  char secs[32];
+  std::snprintf(secs, sizeof secs, "%.1f s", silence_ms / 1000.0);
+  const std::uint64_t bytes = after.bytes - before.bytes;
+  const std::uint64_t rejected = after.lines_rejected - before.lines_rejected;
+  const std::uint64_t nav = after.nav_lines_ok - before.nav_lines_ok;
+  if (bytes == 0)
+    return std::string("silent for ") + secs +
+           " (no byte received): check the terminal's power, its output settings and the cable or network link";
+  std::string msg = std::string("no valid IMU sample for ") + secs + " although " + std::to_string(bytes) + " bytes arrived";
+  if (rejected > 0) {
+    std::string why;
+    const auto part = [&](std::uint64_t n, const char* what) {
+      if (n == 0) return;
+      why += (why.empty() ? "" : ", ") + std::to_string(n) + " " + what;
+    };
+    part(after.checksum_errors - before.checksum_errors, "with a bad or missing checksum");
+    part(after.malformed - before.malformed, "malformed (wrong field count or values)");
+    part(after.unknown_sentences - before.unknown_sentences, "of a sentence this link does not read");
+    part(after.overlong - before.overlong, "longer than the line limit");
+    msg += ": " + std::to_string(rejected) + (rejected == 1 ? " line" : " lines") + " rejected in that time (" + why + ")";
+    if (nav > 0) msg += " and " + std::to_string(nav) + " navigation lines, no $GTIMU";
+    return msg + "; check the terminal's baud rate, output format and cable";
+  }
+  if (nav > 0)
+    return msg + ": " + std::to_string(nav) +
+           " navigation lines ($GPFPD/#INSPVAXA) but no $GTIMU: set the terminal's output to its raw IMU ($GTIMU)";
+  return msg + " but no line could be framed (no '$' or '#' start character): check the terminal's baud rate";
+}
+
+}  // namespace
 
 Recorder::Recorder(db::SampleStore& store, std::int64_t job_id, std::string stream, std::size_t block_size)
     : store_(store), job_id_(job_id), stream_(std::move(stream)), block_size_(block_size) {
@@ -31,10 +71,12 @@ void Recorder::flush() {
 
 core::ImuSample ProcedureContext::next_sample(const std::string& orientation) {
   check_continue();
-  auto s = terminal.next_imu(std::chrono::milliseconds(terminal_silence_ms));
+  auto s = terminal.next_imu(std::chrono::milliseconds(0));  // usually one is queued
   if (!s) {
-    throw drivers::DeviceError(terminal.name(), "no data for " + std::to_string(terminal_silence_ms / 1000.0).substr(0, 3) +
-                                                    " s: check the terminal's power and output link");
+    // The counters over exactly the silent wait say what the link received instead.
+    const drivers::LinkCounters before = terminal.counters();
+    s = terminal.next_imu(std::chrono::milliseconds(terminal_silence_ms));
+    if (!s) throw drivers::DeviceError(terminal.name(), terminal_silence(before, terminal.counters(), terminal_silence_ms));
   }
   recorder.add(*s);
   if (live) {

@@ -14,6 +14,7 @@
 #include "navcal/core/orientation.hpp"
 #include "navcal/core/scale_factor.hpp"
 #include "navcal/core/units.hpp"
+#include "navcal/drivers/caltt3.hpp"
 #include "navcal/drivers/device_error.hpp"
 #include "navcal/server/jobs/procedure.hpp"
 
@@ -39,16 +40,50 @@ double step_seconds(const ScaleFactorParams& p, double rate_dps) {
   return 2 * rate_dps / p.accel_dps2 + p.settle_s + turns * 360.0 / rate_dps;
 }
 
-// The table's status as of `smp`: refuses a status that is much older than the
-// sample (the table stopped answering while the terminal still streams), so a
-// job fails naming the table's silence rather than a symptom of it.
-drivers::TurntableStatus table_status(ProcedureContext& ctx, const core::ImuSample& smp) {
+// CALTT-3 FAULT_CODE in words.
+std::string fault_words(std::uint16_t code) {
+  namespace c3 = drivers::caltt3;
+  switch (code) {
+    case c3::Watchdog: return "watchdog";
+    case c3::EStop: return "e-stop";
+    case c3::SoftLimitHit: return "soft position limit";
+    case c3::OverRate: return "over-rate";
+    case c3::Servo: return "servo";
+    default: return "fault code " + std::to_string(code);
+  }
+}
+
+// The table's status as of `smp`, while `doing`: refuses a status that is much
+// older than the sample (the table stopped answering while the terminal still
+// streams), so a job fails naming the table's silence rather than a symptom of it.
+drivers::TurntableStatus fresh_status(ProcedureContext& ctx, const core::ImuSample& smp, const std::string& doing) {
   drivers::TurntableStatus st = ctx.table.status();  // throws once the link is lost
   constexpr std::int64_t kStaleNs = 1'500'000'000;
   if (st.host_steady_ns != 0 && smp.host_steady_ns - st.host_steady_ns > kStaleNs)
     throw drivers::DeviceError(ctx.table.name(), "no status reply for " +
                                                      std::to_string((smp.host_steady_ns - st.host_steady_ns) / 1'000'000) +
-                                                     " ms: the table's replies time out or have stopped");
+                                                     " ms while " + doing + ": the table's replies time out or have stopped");
+  return st;
+}
+
+// fresh_status() of a table the step has set turning: it also refuses a table
+// that stopped itself (e-stop, watchdog), naming that cause rather than its
+// symptoms (an axis fault, leaving the at-rate window). Not used while waiting
+// for rest before a mounting: a fault latched from an earlier job is reset
+// when the step prepares the table.
+drivers::TurntableStatus turning_status(ProcedureContext& ctx, const core::ImuSample& smp, const std::string& doing) {
+  drivers::TurntableStatus st = fresh_status(ctx, smp, doing);
+  if (st.estop)
+    throw drivers::DeviceError(ctx.table.name(),
+                               "e-stop active while " + doing + (st.watchdog_tripped ? " (and the watchdog tripped)" : "") +
+                                   ": the hardware e-stop circuit opened or a soft e-stop was commanded, and the table "
+                                   "decelerated every axis to rest; find out why, release the e-stop, then start the job again");
+  if (st.watchdog_tripped)
+    throw drivers::DeviceError(ctx.table.name(),
+                               "the table's watchdog tripped while " + doing +
+                                   ": it missed the station's heartbeat for longer than its watchdog time and decelerated "
+                                   "every axis to rest; check the network link and the station computer's load, then start "
+                                   "the job again, which resets the latched fault");
   return st;
 }
 
@@ -90,9 +125,10 @@ std::string table_silence(ProcedureContext& ctx) {
 // Wait, by the terminal's time tags, until the inner axis is at rest.
 void wait_for_rest(ProcedureContext& ctx, const std::string& orient, double timeout_s) {
   const GpsTimeNs t0 = sample_after(ctx, orient, host_steady_now_ns()).device_time_ns;
+  const std::string resting = "bringing the table to rest (" + orient + " up)";
   for (;;) {
     const auto s = ctx.next_sample(orient);
-    const drivers::TurntableStatus st = table_status(ctx, s);
+    const drivers::TurntableStatus st = fresh_status(ctx, s, resting);
     const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
     if (!ax.moving && std::abs(ax.rate_radps) < core::dps_to_radps(1e-3)) return;
     if (core::seconds_between(t0, s.device_time_ns) > timeout_s && status_newer_than(st, s))
@@ -167,6 +203,8 @@ std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFa
         const int turns = turns_for(r, p.min_record_s);
         const double window_s = turns * 360.0 / r;
         const std::string where = orient + " up, " + rate_label(rate_dps);
+        const std::string accelerating = orient + " up, accelerating to " + rate_label(rate_dps);
+        const std::string recording = "recording " + where;
 
         ctx.progress(done_s / total_s, where + ": accelerating");
         ctx.table.run_rate(TableAxis::Inner, rate_radps, accel_radps2);
@@ -177,14 +215,17 @@ std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFa
         GpsTimeNs t_at = 0;
         for (;;) {
           const auto smp = ctx.next_sample(orient);
-          const drivers::TurntableStatus st = table_status(ctx, smp);
+          const drivers::TurntableStatus st = turning_status(ctx, smp, accelerating);
           const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
           if (ax.at_rate && std::abs(ax.rate_radps - rate_radps) <= 1e-3 * std::abs(rate_radps) + core::dps_to_radps(0.01)) {
             // Samples queued before this status was read may predate reaching the rate.
             t_at = sample_after(ctx, orient, st.host_steady_ns).device_time_ns;
             break;
           }
-          if (ax.fault) throw drivers::DeviceError(ctx.table.name(), "inner axis fault " + std::to_string(ax.fault_code) + " while accelerating to " + rate_label(rate_dps));
+          if (ax.fault)
+            throw drivers::DeviceError(ctx.table.name(), "inner axis faulted (" + fault_words(ax.fault_code) +
+                                                             ") while " + accelerating +
+                                                             ": the table stopped the axis; clear the cause, then start the job again");
           if (core::seconds_between(t_cmd, smp.device_time_ns) > reach_budget_s && status_newer_than(st, smp))
             throw drivers::DeviceError(ctx.table.name(), "inner axis did not reach " + rate_label(rate_dps) + " within " +
                                                              std::to_string(static_cast<int>(reach_budget_s)) + " s" +
@@ -203,8 +244,12 @@ std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFa
         std::int64_t n = 0;
         GpsTimeNs t_last = t0;
         while (smp.device_time_ns < t1) {
-          const drivers::TurntableStatus st = table_status(ctx, smp);
-          if (!st.axis(TableAxis::Inner).at_rate) throw drivers::DeviceError(ctx.table.name(), "inner axis left the at-rate window while recording " + where);
+          const drivers::TurntableStatus st = turning_status(ctx, smp, recording);
+          const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
+          if (ax.fault)
+            throw drivers::DeviceError(ctx.table.name(), "inner axis faulted (" + fault_words(ax.fault_code) + ") while " + recording +
+                                                         ": the table stopped the axis; clear the cause, then start the job again");
+          if (!ax.at_rate) throw drivers::DeviceError(ctx.table.name(), "inner axis left the at-rate window while " + recording);
           const double f = smp.gyro_radps[axis];
           sum += f;
           sum_sq += f * f;

@@ -122,6 +122,13 @@ class VirtualTerminal {
   /// Faults: stop talking (until cleared) / emit garbage lines between sentences.
   void set_silent(bool silent);
   void set_garbage(bool garbage);
+  /// Fault: talk garbage only (until cleared). At every output epoch one junk
+  /// line goes out instead of the sentence (random bytes, a checksum mismatch,
+  /// a sentence cut short, one field too many, a sentence this terminal does not
+  /// define), so the link keeps receiving bytes but never a valid sample — a
+  /// wrong baud rate or output format looks like this. Junk is not counted in
+  /// sentences_sent(). While silent, nothing is sent at all.
+  void set_garbage_only(bool garbage_only);
 
  private:
   struct Impl;
