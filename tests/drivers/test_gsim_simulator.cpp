@@ -296,3 +296,54 @@ TEST(GsimSimulator, SafeGuardStopsTheScenarioAndSwitchesTheRfOffWhenAnExceptionL
   }));
   { SimulatorSafeGuard lost(s); }
 }
+
+// Guards the early-end fault as a procedure step meets it: the step records the
+// truth under a SimulatorSafeGuard and fails, naming the simulator and how far
+// the scenario got, when the simulator ends before the scenario's duration;
+// every truth epoch sent before the end was delivered, once, in order (none
+// lost), and the guard leaves the scenario stopped and the RF off.
+TEST(GsimSimulator, AScenarioEndedEarlyFailsTheStepNamingTheSimulatorAndKeepsTheTruth) {
+  Bench b(100.0);
+  GsimSimulator s(b.driver_config());
+  s.connect();
+  std::vector<core::NavEpoch> truth;
+  std::string step_error;
+  try {
+    SimulatorSafeGuard guard(s);
+    s.load(kLongScenario);
+    s.arm();
+    s.run();
+    const SimStatus st = s.status();
+    const core::GpsTimeNs end = st.scenario_start + static_cast<core::GpsTimeNs>(st.scenario_duration_s * 1e9);
+    bool injected = false;
+    for (;;) {
+      while (auto e = s.next_truth(std::chrono::milliseconds(0))) truth.push_back(*e);
+      if (!injected && truth.size() > 2000) {
+        b.emu->inject(SimFault::EndEarly);
+        injected = true;
+      }
+      const auto ev = s.next_event(std::chrono::milliseconds(50));
+      if (ev && ev->kind == SimEvent::Kind::State && ev->state == SimState::Ended) {
+        // Events and truth come over one connection in order: what was sent before
+        // the end is already queued.
+        while (auto e = s.next_truth(std::chrono::milliseconds(0))) truth.push_back(*e);
+        if (truth.empty() || truth.back().t < end)
+          throw DeviceError(s.name(), "the scenario ended early, at " +
+                                          std::to_string(core::seconds_between(st.scenario_start, ev->t)) + " s of " +
+                                          std::to_string(st.scenario_duration_s) + " s");
+        break;
+      }
+    }
+  } catch (const DeviceError& e) {
+    step_error = e.what();
+  }
+  EXPECT_EQ(step_error.rfind(s.name(), 0), 0u) << step_error;
+  EXPECT_NE(step_error.find("ended early"), std::string::npos) << step_error;
+  ASSERT_GT(truth.size(), 2000u);
+  for (std::size_t i = 1; i < truth.size(); ++i) ASSERT_EQ(truth[i].t - truth[i - 1].t, 5'000'000) << "epoch " << i;
+  EXPECT_EQ(s.counters().truth_received, truth.size());
+  EXPECT_EQ(s.counters().truth_dropped, 0u);
+  const SimStatus after = s.status();
+  EXPECT_EQ(after.state, SimState::Ended);
+  EXPECT_FALSE(after.gps_on || after.bds_on || after.glonass_on || after.galileo_on) << "the guard switched the RF off";
+}
