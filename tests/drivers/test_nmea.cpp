@@ -91,14 +91,34 @@ TEST(Gtimu, RoundTripOfGeneratedSamples) {
   EXPECT_EQ(format_gtimu(*r.sample), line);
 }
 
-// Guards the week carry: a time tag 0.4 ms before a week boundary rounds to
+// Guards the week carry: a time tag 0.04 ms before a week boundary rounds to
 // the boundary and must print as the next week's TOW 0, never "604800.000".
 TEST(Gtimu, FormatCarriesIntoNextWeek) {
   core::ImuSample s;
-  s.device_time_ns = 2300LL * 604800 * 1'000'000'000LL - 400'000;
+  s.device_time_ns = 2300LL * 604800 * 1'000'000'000LL - 40'000;
   s.temperature_c = 20.0;
   const std::string line = format_gtimu(s);
   EXPECT_EQ(line.rfind("$GTIMU,2300,0.000,", 0), 0u) << line;
+}
+
+// Guards 2 kHz output: a tag between whole milliseconds gets a fourth TOW
+// decimal (0.1 ms), so consecutive samples 500 µs apart keep distinct tags and
+// parse back exactly; whole milliseconds keep the terminal's three decimals.
+TEST(Gtimu, HalfMillisecondTagsKeepAFourthDecimal) {
+  core::ImuSample s;
+  s.temperature_c = 20.0;
+  const core::GpsTimeNs t0 = (2300LL * 604800 + 1000) * 1'000'000'000LL;
+  std::string previous;
+  for (int k = 0; k < 4; ++k) {
+    s.device_time_ns = t0 + k * 500'000;
+    const std::string line = format_gtimu(s);
+    EXPECT_EQ(line.rfind(k % 2 ? "$GTIMU,2300,1000.00" + std::to_string(k / 2) + "5," : "$GTIMU,2300,1000.00" + std::to_string(k / 2) + ",", 0), 0u) << line;
+    const auto r = parse_gtimu(line);
+    ASSERT_TRUE(r.sample) << line;
+    EXPECT_EQ(r.sample->device_time_ns, s.device_time_ns) << line;
+    EXPECT_NE(line, previous);
+    previous = line;
+  }
 }
 
 TEST(Gtimu, ValuesThatRoundToZeroCarryNoSign) {

@@ -205,7 +205,7 @@ struct Args {
 /// The longest $GTIMU line for |ω| < 1000 °/s, |f| < 100 g, any time tag up to week 9999.
 std::size_t longest_gtimu_line() {
   core::ImuSample s;
-  s.device_time_ns = core::gps_time_from_week_tow(9999, 604799.0);
+  s.device_time_ns = core::gps_time_from_week_tow(9999, 604799.0001);  // four TOW decimals
   s.gyro_radps = Eigen::Vector3d::Constant(core::dps_to_radps(-999.9999));
   s.accel_mps2 = Eigen::Vector3d::Constant(-99.9999 * core::kStandardGravity_mps2);
   s.temperature_c = std::numeric_limits<double>::quiet_NaN();

@@ -155,13 +155,17 @@ GtimuParse parse_gtimu(std::string_view line) {
 }
 
 std::string format_gtimu(const core::ImuSample& s) {
-  // Round the time tag to whole milliseconds in integers, so that a TOW that
-  // rounds up to 604800.000 carries into the next week instead of being printed.
+  // Round the time tag to 0.1 ms in integers, so that a TOW that rounds up to
+  // 604800.000 carries into the next week instead of being printed. Three
+  // decimals as the real terminal writes them on whole milliseconds; a fourth
+  // when the tag falls between them (2 kHz: every other sample), so that no two
+  // samples share a tag.
   if (s.device_time_ns < 0) throw std::invalid_argument("$GTIMU: time tag before the GPS epoch cannot be formatted");
   const core::GpsTimeNs t = s.device_time_ns;
-  const std::int64_t ms = (t + 500'000) / 1'000'000;
-  constexpr std::int64_t kMsPerWeek = core::kSecondsPerWeek * 1000;
-  const std::int64_t week = ms / kMsPerWeek, tow_ms = ms % kMsPerWeek;
+  const std::int64_t units = (t + 50'000) / 100'000;  // 0.1 ms
+  constexpr std::int64_t kUnitsPerWeek = core::kSecondsPerWeek * 10'000;
+  const std::int64_t week = units / kUnitsPerWeek, tow_units = units % kUnitsPerWeek;
+  const std::int64_t tow_ms = tow_units / 10, tenth_ms = tow_units % 10;
 
   std::string body;
   body.reserve(96);
@@ -174,6 +178,7 @@ std::string format_gtimu(const core::ImuSample& s) {
   body.push_back(static_cast<char>('0' + frac / 100));
   body.push_back(static_cast<char>('0' + frac / 10 % 10));
   body.push_back(static_cast<char>('0' + frac % 10));
+  if (tenth_ms != 0) body.push_back(static_cast<char>('0' + tenth_ms));
   for (int i = 0; i < 3; ++i) {
     body.push_back(',');
     append_fixed(body, core::radps_to_dps(s.gyro_radps[i]), 4);

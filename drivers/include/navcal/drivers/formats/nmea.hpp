@@ -242,7 +242,8 @@ GtimuParse parse_gtimu(std::string_view line);
 
 /// Formats one sample as a $GTIMU line (with checksum and "\r\n"), 4 decimals
 /// for gyro °/s and accel g, 3 for TOW, 1 for temperature — the precision of the
-/// real terminal's output.
+/// real terminal's output — except that a time tag between whole milliseconds
+/// gets a fourth TOW decimal (0.1 ms), so that samples at 2 kHz keep distinct tags.
 std::string format_gtimu(const core::ImuSample& s);
 
 }  // namespace navcal::drivers::formats
