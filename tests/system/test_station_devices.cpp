@@ -10,6 +10,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +20,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "navcal/core/turntable_analysis.hpp"
@@ -25,7 +28,11 @@
 #include "navcal/drivers/emulators/virtual_station.hpp"
 #include "navcal/drivers/formats/turntable_record.hpp"
 #include "navcal/drivers/modbus_turntable.hpp"
+#include "navcal/drivers/emulators/terminal_navigator.hpp"
+#include "navcal/drivers/formats/navcal_csv.hpp"
+#include "navcal/drivers/gsim_simulator.hpp"
 #include "navcal/drivers/tcp_terminal_link.hpp"
+#include "navcal/drivers/terminal_control.hpp"
 
 namespace fs = std::filesystem;
 using namespace navcal;
@@ -223,4 +230,249 @@ TEST(StationDevices, FourPositionGyroBiasAndSixPositionAccelerometerAgreeWithThe
   ms /= static_cast<double>(en.size());
   EXPECT_LE(ms, 1.0);
   RecordProperty("mean_square_normalised_error", std::to_string(ms));
+}
+
+// ───────────── the simulator: a joint-simulation run with a 60 s GNSS outage ─────────────
+//
+// The GSIM/1 simulator through GsimSimulator (scenario, tactical IMU, DGNSS fixes,
+// SIGNAL off for 60 s), the terminal switched to the external IMU and $GPFPD over
+// its SDK link (TerminalControl), its output through TcpTerminalLink::next_nav and
+// the simulator's 200 Hz truth through the driver. Both records are written as
+// navcal CSV and the real binary's `analyze outage` measures the hold error; it
+// must equal the terminal's error against the truth at cut + 60 s within the
+// stated U, and with the tactical-grade IMU configured for the run (gyro bias
+// 1 °/h, ARW 0.1 °/√h) the horizontal drift must be a few metres at most
+// (SPEC §5.7 expects DGNSS H ≤ 3 m, 1σ, after 60 s; see the band below).
+
+namespace {
+
+#ifdef NDEBUG
+constexpr double kSimSpeed = 100.0;
+#else
+constexpr double kSimSpeed = 20.0;  // the unoptimised filter and synthesiser
+#endif
+
+// Appendix C style: 10 s at rest (the terminal levels from the specific force),
+// then moving (it takes its heading from the GNSS course), accelerations and a turn every 20–40 s (they make the
+// accelerometer biases and the tilt observable), then a straight cruise
+// through the outage.
+const char* const kScenario = R"({
+  "start": {"gps_week": 2300, "gps_tow_s": 0},
+  "initial": {"lat_deg": 39.9, "lon_deg": 116.4, "height_m": 50, "speed_mps": 0, "heading_deg": 45},
+  "segments": [
+    {"type": "accelerate", "duration_s": 10, "change": 0},
+    {"type": "accelerate", "duration_s": 10, "change": 10},
+    {"type": "heading", "duration_s": 30, "change": 90},
+    {"type": "accelerate", "duration_s": 20, "change": 0},
+    {"type": "heading", "duration_s": 30, "change": -120},
+    {"type": "accelerate", "duration_s": 20, "change": -5},
+    {"type": "heading", "duration_s": 20, "change": 60},
+    {"type": "accelerate", "duration_s": 20, "change": 0},
+    {"type": "heading", "duration_s": 20, "change": -45},
+    {"type": "accelerate", "duration_s": 20, "change": 0},
+    {"type": "heading", "duration_s": 20, "change": 90},
+    {"type": "accelerate", "duration_s": 20, "change": 0},
+    {"type": "heading", "duration_s": 20, "change": -60},
+    {"type": "accelerate", "duration_s": 20, "change": 0},
+    {"type": "heading", "duration_s": 10, "change": 30},
+    {"type": "accelerate", "duration_s": 110, "change": 0}
+  ]
+})";
+constexpr double kScenarioDuration_s = 400.0;
+constexpr double kCutAfter_s = 290.0;   // scenario time of the cut
+constexpr double kOutage_s = 62.0;      // signal back just after the 60 s hold point
+
+std::pair<std::string, int> split(const std::string& ep) { return {ep.substr(0, ep.rfind(':')), std::stoi(ep.substr(ep.rfind(':') + 1))}; }
+
+/// Linear interpolation of the truth position at t (same-second neighbours).
+Eigen::Vector3d enu_error_at(const std::vector<core::NavEpoch>& truth, const core::NavEpoch& e) {
+  auto it = std::lower_bound(truth.begin(), truth.end(), e.t, [](const core::NavEpoch& a, core::GpsTimeNs t) { return a.t < t; });
+  if (it == truth.end() || it == truth.begin()) throw std::runtime_error("no truth around the epoch");
+  const core::NavEpoch& b = *it;
+  const core::NavEpoch& a = *(it - 1);
+  const double w = b.t == e.t ? 1.0 : static_cast<double>(e.t - a.t) / static_cast<double>(b.t - a.t);
+  const double lat = a.lat_rad + w * (b.lat_rad - a.lat_rad), lon = a.lon_rad + w * (b.lon_rad - a.lon_rad);
+  const double h = a.height_m + w * (b.height_m - a.height_m);
+  // Small differences: metres along east, north and up.
+  constexpr double kA = 6378137.0, kE2 = 6.69437999014e-3;
+  const double s = std::sin(lat), RN = kA / std::sqrt(1 - kE2 * s * s), RM = RN * (1 - kE2) / (1 - kE2 * s * s);
+  return {(e.lon_rad - lon) * (RN + h) * std::cos(lat), (e.lat_rad - lat) * (RM + h), e.height_m - h};
+}
+
+}  // namespace
+
+TEST(StationDevices, SimulatorRunWithASixtySecondOutageIsMeasuredAgainstTheTruth) {
+  drivers::emulators::VirtualStationConfig vc;
+  vc.speed = kSimSpeed;
+  vc.latitude_rad = core::deg_to_rad(kLatitude_deg);
+  vc.height_m = kHeight_m;
+  drivers::emulators::VirtualStation vs(vc);
+  vs.start();
+
+  // The terminal: external IMU, $GPFPD at 100 Hz (§7.2.5.1 c), over its SDK link.
+  drivers::TerminalControlConfig cc;
+  std::tie(cc.host, cc.port) = split(vs.terminal_sdk_endpoint());
+  drivers::TerminalControl control(cc);
+  control.connect();
+  control.select_imu(drivers::ImuSource::External);
+  control.set_output(drivers::OutputFormat::Gpfpd, 100.0);
+  drivers::TcpTerminalLinkConfig lc;
+  std::tie(lc.host, lc.port) = split(vs.terminal_endpoint());
+  drivers::TcpTerminalLink link(lc);
+  link.open();
+
+  drivers::GsimSimulatorConfig sc;
+  std::tie(sc.host, sc.port) = split(vs.simulator_endpoint());
+  drivers::GsimSimulator sim(sc);
+  sim.connect();
+  drivers::SimulatorSafeGuard guard(sim);
+  // The scenario starts on a whole second shortly after now on the station's clock,
+  // so the terminal's own time line and the simulator's agree.
+  const core::GpsTimeNs start = (vs.clock().now() / core::kNsPerSecond + 3) * core::kNsPerSecond;
+  sim.load(kScenario, start);
+  drivers::SimImuConfig imu;
+  imu.rate_hz = 200.0;
+  // Tactical grade (gyro bias about 1 °/h, ARW 0.1 °/√h; accelerometer bias a few
+  // tenths of a mg, VRW 0.03 m/s/√h), constant biases: the published truth of the run.
+  constexpr double mg = 1e-3 * core::kStandardGravity_mps2;
+  imu.model.gyro.bias_radps = {core::dph_to_radps(1.0), core::dph_to_radps(-0.8), core::dph_to_radps(1.2)};
+  imu.model.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.1);
+  imu.model.accel.bias_mps2 = {0.3 * mg, -0.2 * mg, 0.4 * mg};
+  imu.model.accel.vrw_mpspsqrts = 0.03 / 60.0;
+  imu.seed = 21;
+  sim.configure_imu(imu);
+  drivers::SimGnssConfig gnss;  // DGNSS at 10 Hz, §5.6 defaults
+  gnss.seed = 22;
+  sim.configure_gnss(gnss);
+  sim.arm();
+  sim.run();
+
+  const core::GpsTimeNs t_end = start + static_cast<core::GpsTimeNs>(kScenarioDuration_s * 1e9);
+  std::vector<core::NavEpoch> truth;
+  std::thread truth_reader([&] {
+    while (truth.empty() || truth.back().t < t_end) {
+      const auto e = sim.next_truth(60s);
+      if (!e) break;
+      truth.push_back(*e);
+    }
+  });
+  // The outage, commanded on the simulator's scenario clock (its output may lag the
+  // clock on a loaded machine; SIGNAL takes effect at the scenario time it is
+  // given, so the cut is where it was asked for). The cut is bracketed by the
+  // simulator's time just before and after the command.
+  core::GpsTimeNs cut_before = 0, cut_after = 0;
+  std::atomic<bool> cut{false}, restored{false};
+  const core::GpsTimeNs t_cut = start + static_cast<core::GpsTimeNs>(kCutAfter_s * 1e9);
+  std::string controller_error;
+  std::thread controller([&] {
+    try {
+      const auto wait_sim = [&](core::GpsTimeNs t) {
+        while (sim.time() < t) std::this_thread::sleep_for(2ms);
+      };
+      wait_sim(t_cut);
+      cut_before = sim.time();
+      sim.set_signal("ALL", false);
+      cut_after = sim.time();
+      cut = true;
+      wait_sim(cut_after + static_cast<core::GpsTimeNs>(kOutage_s * 1e9));
+      sim.set_signal("ALL", true);
+      restored = true;
+    } catch (const std::exception& ex) {
+      controller_error = ex.what();
+    }
+  });
+  std::vector<core::NavEpoch> nav;
+  while (nav.empty() || nav.back().t < t_end - core::kNsPerSecond) {
+    const auto e = link.next_nav(30s);
+    if (!e) break;
+    nav.push_back(*e);
+  }
+  controller.join();
+  truth_reader.join();
+  ASSERT_FALSE(nav.empty());
+  ASSERT_GE(nav.back().t, t_end - core::kNsPerSecond) << "the terminal went silent after " << nav.size() << " epochs";
+  sim.stop();
+  ASSERT_TRUE(cut && restored) << controller_error;
+  ASSERT_GE(truth.size(), static_cast<std::size_t>(kScenarioDuration_s * 200 * 0.99))
+      << "truth received " << sim.counters().truth_received << ", dropped " << sim.counters().truth_dropped
+      << ", emulator truth epochs " << vs.simulator().counters().truth_epochs << ", slow clients dropped "
+      << vs.simulator().counters().slow_clients_dropped << ", last truth at " << (truth.empty() ? 0.0 : static_cast<double>(truth.back().t - start) * 1e-9) << " s";
+  // The cut as the terminal saw it: after the last fix, i.e. within [cut_before, cut_after].
+  const double bracket_s = static_cast<double>(cut_after - cut_before) * 1e-9;
+  EXPECT_LT(bracket_s, 2.0);
+  const core::GpsTimeNs t_cut_used = cut_after;
+
+  // Status: aided before the cut, inertial-only through the outage (after the 1 s fix timeout).
+  std::size_t aided_before = 0, inertial_during = 0, during = 0;
+  for (const auto& e : nav) {
+    if (e.t < t_cut_used - 10 * core::kNsPerSecond && e.t > start + 120 * core::kNsPerSecond)
+      aided_before += e.solution != core::NavSolution::InertialOnly && e.solution != core::NavSolution::None;
+    if (e.t > t_cut_used + 2 * core::kNsPerSecond && e.t < t_cut_used + 59 * core::kNsPerSecond) {
+      ++during;
+      inertial_during += e.solution == core::NavSolution::InertialOnly;
+    }
+  }
+  EXPECT_GT(aided_before, 100u);
+  EXPECT_GT(during, 5000u);
+  EXPECT_EQ(inertial_during, during);
+
+  // The terminal's own errors, directly: aided before the cut, and at cut + 60 s.
+  double aided_ss = 0;
+  std::size_t aided_n = 0;
+  const core::NavEpoch* at60 = nullptr;
+  for (const auto& e : nav) {
+    if (e.t > t_cut_used - 60 * core::kNsPerSecond && e.t < t_cut_used - core::kNsPerSecond) {
+      const Eigen::Vector3d d = enu_error_at(truth, e);
+      aided_ss += d.head<2>().squaredNorm();
+      ++aided_n;
+    }
+    if (!at60 && e.t >= t_cut_used + 60 * core::kNsPerSecond) at60 = &e;
+  }
+  ASSERT_NE(at60, nullptr);
+  ASSERT_GT(aided_n, 1000u);
+  const double aided_h_rms = std::sqrt(aided_ss / static_cast<double>(aided_n));
+  EXPECT_LT(aided_h_rms, 2.0 * 0.5 * std::sqrt(2.0)) << "aided horizontal RMS against DGNSS fixes of 0.5 m per axis";
+  const Eigen::Vector3d d60 = enu_error_at(truth, *at60);
+
+  // The records, and the binary's analysis of them.
+  const fs::path dir = fs::temp_directory_path() / ("navcal-outage-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  {
+    std::ofstream t(dir / "truth.csv"), r(dir / "terminal.csv");
+    drivers::formats::write_nav_csv(t, truth);
+    // navcal CSV has no solution column: the epochs while the terminal aligned
+    // ($GPFPD status 0x01, no position yet) are left out, as a lab would.
+    std::vector<core::NavEpoch> navigating;
+    for (const auto& e : nav)
+      if (e.solution != core::NavSolution::None) navigating.push_back(e);
+    drivers::formats::write_nav_csv(r, navigating);
+  }
+  const auto cut_wt = core::week_tow_from_gps_time(t_cut_used);
+  char cut_tow[64];
+  std::snprintf(cut_tow, sizeof cut_tow, "%.9f", cut_wt.tow_s);
+  int status = 0;
+  const std::string out = run_capture(std::string(NAVCAL_BIN) + " analyze outage --truth " + (dir / "truth.csv").string() +
+                                          " --terminal " + (dir / "terminal.csv").string() + " --cut-tow " + cut_tow +
+                                          " --at 60 --u-position 0.01 --u-time-tag-s 0.001 --json",
+                                      status);
+  fs::remove_all(dir);
+  ASSERT_EQ(status, 0) << out;
+  const json a = json::parse(out);
+  const json& h = a["hold"][0];
+  ASSERT_TRUE(h["available"].get<bool>()) << a.dump();
+  const double horizontal = h["horizontal_m"].get<double>();
+  const double e3 = h["error_3d_m"].get<double>(), U = h["error_3d_U_m"].get<double>();
+  std::printf("outage: aided horizontal RMS %.3f m; after 60 s: horizontal %.3f m, 3-D %.3f ± %.3f m (direct %.3f m)\n",
+              aided_h_rms, horizontal, e3, U, d60.norm());
+  EXPECT_GT(U, 0.0);
+  EXPECT_LE(std::abs(e3 - d60.norm()), U) << a.dump();
+  EXPECT_NEAR(horizontal, d60.head<2>().norm(), 0.01);
+  // A tactical-grade IMU: metres, not tens of metres. How far it drifts depends on
+  // the manoeuvres before the cut and on the noise realisation: the same IMU fed
+  // straight into the terminal (tests/drivers/test_virtual_terminal_nav.cpp) drifts
+  // 0.84 m after that test's turns, 3.2 m after this scenario's, and this run
+  // measured 5.8 m (one seeded run; a wide band).
+  EXPECT_GT(horizontal, 0.05);
+  EXPECT_LT(horizontal, 10.0);
+  RecordProperty("outage_60s_horizontal_m", std::to_string(horizontal));
 }
