@@ -549,13 +549,20 @@ components:
 
     Device:
       type: object
-      required: [kind, state]
+      description: A device of the station and the link an outside client can use to talk to it directly.
+      required: [kind, protocol, endpoint]
       additionalProperties: true
       properties:
         kind: {type: string, enum: [turntable, simulator, terminal]}
-        name: {type: string}
-        state: {type: string, description: 'e.g. "idle", "ready", "moving", "fault", "link_lost".'}
-        detail: {type: string}
+        protocol:
+          type: string
+          description: >-
+            caltt-3 (Modbus TCP), gsim-1 (JSON lines), gsim-imu-tcp (the simulated IMU's
+            output, $GTIMU or binary frames), gtimu-tcp / gpfpd-tcp / inspvaxa-tcp (the
+            terminal's stream in the format it starts with), ncsdk-tcp (the terminal's
+            SDK control link).
+          examples: [caltt-3, gsim-1, gtimu-tcp, ncsdk-tcp]
+        endpoint: {type: string, examples: ['127.0.0.1:40123']}
 
     Station:
       type: object
