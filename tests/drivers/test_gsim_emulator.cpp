@@ -344,6 +344,8 @@ TEST(GsimEmulator, GnssFixesHaveTheConfiguredRateSigmaAndSkyAndStopDuringAnOutag
     while (core::seconds_between(sc.start, s.time()) < t_s) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   };
   wait_until(60.0);
+  // The commands take effect somewhere between the times read before and after them.
+  const core::GpsTimeNs off_before = s.time();
   s.set_signal("ALL", false);
   const core::GpsTimeNs off_after = s.time();
   const SimStatus during = s.status();
@@ -352,6 +354,7 @@ TEST(GsimEmulator, GnssFixesHaveTheConfiguredRateSigmaAndSkyAndStopDuringAnOutag
   wait_until(80.0);
   const core::GpsTimeNs on_before = s.time();
   s.set_signal("ALL", true);
+  const core::GpsTimeNs on_after = s.time();
   ASSERT_TRUE(wait_ended(s));
   b.emu->stop();
 
@@ -381,10 +384,13 @@ TEST(GsimEmulator, GnssFixesHaveTheConfiguredRateSigmaAndSkyAndStopDuringAnOutag
     ve.push_back(o.fix.v_enu_mps.x() - tr.v_enu_mps.x());
   }
   EXPECT_EQ(in_outage, 0u);
-  // Fixes before and after the outage: the whole run but the gap, at 10 Hz.
-  const double gap_s = core::seconds_between(off_after, on_before);
-  EXPECT_GT(fixes.size(), static_cast<std::size_t>((120.0 - gap_s - 2.0) * 10.0));
-  EXPECT_LT(fixes.size(), static_cast<std::size_t>((120.0 - gap_s + 2.0) * 10.0) + 1);
+  // Fixes before and after the outage: the whole run but the gap, at 10 Hz. The
+  // gap lies between the shortest and the longest the command times allow (a
+  // loaded machine delays a command by some virtual seconds at high speed).
+  const double gap_min_s = core::seconds_between(off_after, on_before);
+  const double gap_max_s = core::seconds_between(off_before, on_after);
+  EXPECT_GT(fixes.size(), static_cast<std::size_t>((120.0 - gap_max_s - 2.0) * 10.0));
+  EXPECT_LT(fixes.size(), static_cast<std::size_t>((120.0 - gap_min_s + 2.0) * 10.0) + 1);
   EXPECT_GT(fixes.back().fix.t, on_before);
   const auto rms = [](const std::vector<double>& v) {
     double s2 = 0;
