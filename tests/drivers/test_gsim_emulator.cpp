@@ -318,7 +318,9 @@ TEST(GsimEmulator, GtimuImuPortWithZeroErrorsCarriesTheIdealIncrementsAndTheMoun
 }
 
 TEST(GsimEmulator, GnssFixesHaveTheConfiguredRateSigmaAndSkyAndStopDuringAnOutage) {
-  Bench b(200.0);
+  // 40x: the 20 s outage is half a second of wall time, long against the latency
+  // of a command on a loaded machine.
+  Bench b(40.0);
   std::vector<GnssObservation> fixes;
   std::mutex m;
   SimulatorFeed feed;
