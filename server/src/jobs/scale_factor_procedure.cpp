@@ -71,19 +71,36 @@ drivers::TurntableStatus fresh_status(ProcedureContext& ctx, const core::ImuSamp
 // symptoms (an axis fault, leaving the at-rate window). Not used while waiting
 // for rest before a mounting: a fault latched from an earlier job is reset
 // when the step prepares the table.
-drivers::TurntableStatus turning_status(ProcedureContext& ctx, const core::ImuSample& smp, const std::string& doing) {
-  drivers::TurntableStatus st = fresh_status(ctx, smp, doing);
-  if (st.estop)
-    throw drivers::DeviceError(ctx.table.name(),
-                               "e-stop active while " + doing + (st.watchdog_tripped ? " (and the watchdog tripped)" : "") +
+[[noreturn]] void throw_estop(ProcedureContext& ctx, const std::string& doing, bool watchdog_too) {
+  throw drivers::DeviceError(ctx.table.name(),
+                             "e-stop active while " + doing + (watchdog_too ? " (and the watchdog tripped)" : "") +
                                    ": the hardware e-stop circuit opened or a soft e-stop was commanded, and the table "
                                    "decelerated every axis to rest; find out why, release the e-stop, then start the job again");
-  if (st.watchdog_tripped)
-    throw drivers::DeviceError(ctx.table.name(),
-                               "the table's watchdog tripped while " + doing +
+}
+
+[[noreturn]] void throw_watchdog(ProcedureContext& ctx, const std::string& doing) {
+  throw drivers::DeviceError(ctx.table.name(),
+                             "the table's watchdog tripped while " + doing +
                                    ": it missed the station's heartbeat for longer than its watchdog time and decelerated "
                                    "every axis to rest; check the network link and the station computer's load, then start "
                                    "the job again, which resets the latched fault");
+}
+
+/// An axis fault while turning. The status words and the axis registers are read
+/// apart, so an axis may show the watchdog's or the e-stop's fault code before the
+/// global bit: the same cause gets the same message.
+[[noreturn]] void throw_axis_fault(ProcedureContext& ctx, const drivers::AxisStatus& ax, const std::string& doing) {
+  namespace c3 = drivers::caltt3;
+  if (ax.fault_code == c3::Watchdog) throw_watchdog(ctx, doing);
+  if (ax.fault_code == c3::EStop) throw_estop(ctx, doing, false);
+  throw drivers::DeviceError(ctx.table.name(), "inner axis faulted (" + fault_words(ax.fault_code) + ") while " + doing +
+                                                   ": the table stopped the axis; clear the cause, then start the job again");
+}
+
+drivers::TurntableStatus turning_status(ProcedureContext& ctx, const core::ImuSample& smp, const std::string& doing) {
+  drivers::TurntableStatus st = fresh_status(ctx, smp, doing);
+  if (st.estop) throw_estop(ctx, doing, st.watchdog_tripped);
+  if (st.watchdog_tripped) throw_watchdog(ctx, doing);
   return st;
 }
 
@@ -222,10 +239,7 @@ std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFa
             t_at = sample_after(ctx, orient, st.host_steady_ns).device_time_ns;
             break;
           }
-          if (ax.fault)
-            throw drivers::DeviceError(ctx.table.name(), "inner axis faulted (" + fault_words(ax.fault_code) +
-                                                             ") while " + accelerating +
-                                                             ": the table stopped the axis; clear the cause, then start the job again");
+          if (ax.fault) throw_axis_fault(ctx, ax, accelerating);
           if (core::seconds_between(t_cmd, smp.device_time_ns) > reach_budget_s && status_newer_than(st, smp))
             throw drivers::DeviceError(ctx.table.name(), "inner axis did not reach " + rate_label(rate_dps) + " within " +
                                                              std::to_string(static_cast<int>(reach_budget_s)) + " s" +
@@ -246,9 +260,7 @@ std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFa
         while (smp.device_time_ns < t1) {
           const drivers::TurntableStatus st = turning_status(ctx, smp, recording);
           const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
-          if (ax.fault)
-            throw drivers::DeviceError(ctx.table.name(), "inner axis faulted (" + fault_words(ax.fault_code) + ") while " + recording +
-                                                         ": the table stopped the axis; clear the cause, then start the job again");
+          if (ax.fault) throw_axis_fault(ctx, ax, recording);
           if (!ax.at_rate) throw drivers::DeviceError(ctx.table.name(), "inner axis left the at-rate window while " + recording);
           const double f = smp.gyro_radps[axis];
           sum += f;
