@@ -415,9 +415,10 @@ TEST_F(HttpServerTest, WebSocketMessageTooBigCloses) {
   do m = ws.read();
   while (m);
   // Beast sends the close frame and tears the connection down without waiting for the
-  // client's reply, so the client sees the close or a broken pipe while answering it.
+  // client's reply, so the client sees the close, or a broken pipe, a reset or a socket
+  // already shut down (ENOTCONN) while answering it. The close reason is what must hold.
   EXPECT_TRUE(ws.read_error == websocket::error::closed || ws.read_error == net::error::broken_pipe ||
-              ws.read_error == net::error::connection_reset)
+              ws.read_error == net::error::connection_reset || ws.read_error == net::error::not_connected)
       << ws.read_error.message();
   EXPECT_EQ(ws.stream().reason().code, websocket::close_code::too_big);
 }
