@@ -269,6 +269,30 @@ GnssUpdateResult GnssInsFilter::update(const GnssFix& fix) {
   return result;
 }
 
+GnssUpdateResult GnssInsFilter::update_height(double height_m, double sigma_m) {
+  if (!std::isfinite(height_m)) fail("height measurement must be finite");
+  require_positive(sigma_m, "height sigma_m");
+  propagate_covariance();
+  constexpr int kUp = kPosition + 2, kVelUp = kVelocity + 2;
+  const double z = ins_.state().height_m - height_m, r = sigma_m * sigma_m;
+  const double S = P_(kUp, kUp) + r;
+  // The optimal gain P·Hᵀ/S restricted to the vertical position and velocity;
+  // Joseph form keeps P right for that gain.
+  Vector15d K = Vector15d::Zero();
+  K(kUp) = P_(kUp, kUp) / S;
+  K(kVelUp) = P_(kVelUp, kUp) / S;
+  Covariance A = Covariance::Identity();
+  A.col(kUp) -= K;
+  const Covariance Pn = A * P_ * A.transpose() + (K * r) * K.transpose();
+  P_ = 0.5 * (Pn + Pn.transpose());
+  GnssUpdateResult result;
+  result.position_innovation_enu_m = {0.0, 0.0, z};
+  result.nis = z * z / S;
+  result.dimension = 1;
+  feed_back(K * z);
+  return result;
+}
+
 void GnssInsFilter::feed_back(const Vector15d& dx) {
   NavState s = ins_.state();
   const RadiiOfCurvature r = radii_of_curvature(s.lat_rad);

@@ -262,7 +262,7 @@ TEST(GnssInsFilter, LeverArmIsCompensated) {
 
 // Tactical-grade IMU, 600 s of manoeuvres with 10 Hz position and velocity fixes,
 // then a 60 s outage (a turn and an acceleration), then fixes again for 60 s.
-TEST(GnssInsFilter, TacticalImuBiasesConvergeAndOutageDriftsAboutAMetre) {
+TEST(GnssInsFilter, TacticalImuBiasesConvergeAndOutageDriftStaysWithinTheCovariance) {
   std::vector<Segment> segments = manoeuvres_600s();
   segments.push_back({SegmentType::Heading, 30.0, deg_to_rad(60.0)});
   segments.push_back({SegmentType::Accelerate, 30.0, 5.0});
@@ -328,9 +328,10 @@ TEST(GnssInsFilter, TacticalImuBiasesConvergeAndOutageDriftsAboutAMetre) {
     EXPECT_LT(std::abs(gyro_err_radps(i)), 0.5 * std::abs(setup.imu.gyro.bias_radps(i))) << "gyro axis " << i;
     EXPECT_LT(std::abs(accel_err_mps2(i)), 0.15e-3 * kStandardGravity_mps2) << "accel axis " << i;
   }
-  // 60 s without GNSS: of the order of a metre (the ARW alone, tilt random walk
-  // integrated twice, gives ≈ g·N·t^2.5/√20 ≈ 1.8 m per axis), and within 3σ of the
-  // filter's predicted horizontal spread.
+  // 60 s without GNSS: metres (the ARW alone, tilt random walk integrated twice,
+  // gives ≈ g·N·t^2.5/√20 ≈ 1.8 m per axis), and within 3σ of the filter's
+  // predicted horizontal spread. tests/drivers/test_virtual_terminal_nav.cpp
+  // checks the drift's distribution over seeds against the covariance.
   EXPECT_GT(drift_m, 0.1);
   EXPECT_LT(drift_m, 5.0);
   EXPECT_LT(drift_m, 3.0 * drift_sigma_m);
@@ -442,6 +443,34 @@ TEST(GnssInsFilter, StatusFollowsTheLastFix) {
   EXPECT_EQ(f.status(), GnssInsStatus::InertialOnly);
   EXPECT_EQ(f.nav_epoch().solution, NavSolution::InertialOnly);
   EXPECT_NEAR(f.seconds_since_fix(), 0.51, 1e-9);
+}
+
+// A height measurement is a scalar Kalman update of the vertical position: with
+// a prior 1σ of 5 m and a measurement 2 m below with 1σ 1 m the height moves by
+// 2·25/26 m and its variance becomes 25/26 m²; it is not a fix (the status and
+// the time since the last fix do not change); bad values are refused by name.
+TEST(GnssInsFilter, HeightMeasurementIsAScalarUpdateAndNotAFix) {
+  NavState x0;
+  x0.lat_rad = deg_to_rad(40.0);
+  x0.height_m = 100.0;
+  x0.t = 1'000'000'000'000;
+  GnssInsConfig c;
+  c.initial_sigma.position_enu_m = {1.0, 1.0, 5.0};
+  GnssInsFilter f(x0, c);
+  const GnssUpdateResult r = f.update_height(98.0, 1.0);
+  EXPECT_EQ(r.dimension, 1);
+  EXPECT_DOUBLE_EQ(r.position_innovation_enu_m.z(), 2.0);
+  EXPECT_NEAR(r.nis, 4.0 / 26.0, 1e-12);
+  EXPECT_NEAR(f.state().height_m, 100.0 - 2.0 * 25.0 / 26.0, 1e-9);
+  const GnssInsFilter::Covariance P = f.covariance();
+  EXPECT_NEAR(P(GnssInsFilter::kPosition + 2, GnssInsFilter::kPosition + 2), 25.0 / 26.0, 1e-12);
+  EXPECT_NEAR(P(GnssInsFilter::kPosition, GnssInsFilter::kPosition), 1.0, 1e-12) << "east untouched";
+  EXPECT_NEAR(f.state().lat_rad, x0.lat_rad, 1e-15);
+  EXPECT_EQ(f.status(), GnssInsStatus::InertialOnly);
+  EXPECT_EQ(f.seconds_since_fix(), kInf);
+  expect_invalid_argument_naming([&] { f.update_height(NAN, 1.0); }, "height measurement");
+  expect_invalid_argument_naming([&] { f.update_height(100.0, 0.0); }, "height sigma_m");
+  expect_invalid_argument_naming([&] { f.update_height(100.0, INFINITY); }, "height sigma_m");
 }
 
 TEST(GnssInsFilter, RejectsBadInputNamingTheField) {

@@ -53,6 +53,17 @@
 // state reset to zero. The covariance is not transformed by the reset (its Jacobian
 // differs from I by δθ-sized terms, ~1.6e-7 rad per metre of correction).
 //
+// Height measurement (update_height): the IMU's ellipsoidal height h_m with 1σ,
+// z = ĥ − h_m, H = [e_U 0 0 0 0], with the gain restricted to the vertical
+// position and velocity (a partial, Schmidt-type update; Joseph form keeps P
+// right for that gain) and the same feedback; it is not a fix (the status and
+// seconds_since_fix do not change). The terminal uses it to damp the vertical
+// channel during an outage (a height hold; unaided, the vertical error grows
+// with the e-folding time √(R/2g) ≈ 10 min). A held height is a constraint on
+// the vertical channel, not news about the attitude or the biases: with the
+// full gain, the correlations a long outage builds up let each hold correct
+// those wrongly (in a test, 3600 s outages drifted about 3× further horizontally).
+//
 // Not modelled: scale factors, misalignments (absorbed as noise), GNSS latency
 // beyond the velocity shift above, innovation gating. No I/O. Not thread-safe.
 #include <Eigen/Core>
@@ -128,7 +139,7 @@ struct GnssUpdateResult {
   Eigen::Vector3d position_innovation_enu_m = Eigen::Vector3d::Zero();    ///< predicted − measured [m]
   Eigen::Vector3d velocity_innovation_enu_mps = Eigen::Vector3d::Zero();  ///< zero without velocity [m/s]
   double nis = 0.0;    ///< normalised innovation squared zᵀS⁻¹z
-  int dimension = 0;   ///< 3 (position) or 6 (position and velocity)
+  int dimension = 0;   ///< 3 (position), 6 (position and velocity) or 1 (height)
 };
 
 enum class GnssInsStatus : std::uint8_t {
@@ -157,6 +168,11 @@ class GnssInsFilter {
   /// biases. Throws std::invalid_argument naming the field for a non-finite or
   /// out-of-range fix, a sigma ≤ 0, or a time tag too far from the filter time.
   GnssUpdateResult update(const GnssFix& fix);
+
+  /// Measurement update with the IMU's height (a height hold or a barometer),
+  /// applied at the filter time; not a fix. Throws std::invalid_argument for a
+  /// non-finite height or a sigma that is not finite and > 0.
+  GnssUpdateResult update_height(double height_m, double sigma_m);
 
   /// The corrected navigation state (IMU position) at the time of the last increment.
   const NavState& state() const { return ins_.state(); }
