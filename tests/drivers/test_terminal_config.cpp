@@ -122,7 +122,7 @@ TEST(VirtualTerminalConfigJson, FullImuModelAndNavigationFields) {
               "bias_instability_mg": 0.02, "bias_instability_tau_s": 500, "random_walk_mpssh": 0.001},
     "output_format": "INSPVAXA", "output_rate_hz": 50, "imu_source": "EXTERNAL", "sdk_port": 4555,
     "longitude_deg": 116.3, "internal_imu_rate_hz": 400, "lever_arm_m": [0.5, -0.2, 1.0], "gyrocompass_s": 90,
-    "filter_imu": {"gyro": {"arw_dpsh": 0.3}, "accel": {"vrw_mpsh": 0.1}}
+    "height_hold_sigma_m": 0, "filter_imu": {"gyro": {"arw_dpsh": 0.3}, "accel": {"vrw_mpsh": 0.1}}
   })");
   EXPECT_NEAR(c.imu.gyro_noise.bias_instability_sigma, core::dph_to_radps(0.2), 1e-15);
   EXPECT_DOUBLE_EQ(c.imu.gyro_noise.bias_instability_tau_s, 300.0);
@@ -141,6 +141,7 @@ TEST(VirtualTerminalConfigJson, FullImuModelAndNavigationFields) {
   EXPECT_DOUBLE_EQ(c.internal_imu_rate_hz, 400.0);
   EXPECT_EQ(c.nav.lever_arm_b_m, Eigen::Vector3d(0.5, -0.2, 1.0));
   EXPECT_DOUBLE_EQ(c.nav.gyrocompass_s, 90.0);
+  EXPECT_EQ(c.nav.height_hold_sigma_m, 0.0) << "0 turns the outage height hold off";
   EXPECT_NEAR(c.nav.filter_imu.gyro.arw_radpsqrts, core::dpsh_to_radpssqrt(0.3), 1e-15);
   EXPECT_NEAR(c.nav.filter_imu.accel.vrw_mpspsqrts, 0.1 / 60.0, 1e-15);
   EXPECT_EQ(c.nav.filter_imu.gyro.bias_radps, Eigen::Vector3d::Zero()) << "filter_imu is a whole model";
@@ -157,4 +158,6 @@ TEST(VirtualTerminalConfigJson, FullImuModelAndNavigationFields) {
   expect_rejected(R"({"filter_imu": {"imu": {}}})", "filter_imu.imu is not a known field");
   expect_rejected(R"({"lever_arm_m": [0, 0, 500]})", "lever_arm_m[2]");
   expect_rejected(R"({"gyrocompass_s": 0.1})", "gyrocompass_s must be within");
+  expect_rejected(R"({"height_hold_sigma_m": -1})", "height_hold_sigma_m must be within 0…10000 m (0 = off)");
+  expect_rejected(R"({"height_hold_sigma_m": "5"})", "height_hold_sigma_m");
 }

@@ -199,6 +199,11 @@ TEST_F(RoutesTest, BearerTokenWorks) {
     }
     for (const char* p : {"terminal/gtimu-tcp", "terminal/ncsdk-tcp", "simulator/gsim-1", "simulator/gsim-imu-tcp"})
       EXPECT_TRUE(protocols.count(p)) << p << " missing from " << st1["devices"].dump();
+    // The terminal's navigation settings are part of its published truth.
+    const json& vt = st1["validation_truth"]["terminal"];
+    EXPECT_TRUE(vt["filter_imu"]["gyro"].is_object()) << vt.dump();
+    EXPECT_EQ(vt["lever_arm_m"].size(), 3u) << vt.dump();
+    EXPECT_EQ(vt["height_hold_sigma_m"], 5.0) << vt.dump();
   }
   expect_problem(get("/api/v1/stations/bench-9", bearer()), 404);
 

@@ -48,6 +48,10 @@ void validate(const TerminalNavConfig& c) {
   if (!(c.level_s > 0.0 && c.level_s <= 600.0)) bad("level_s must be within (0, 600] s");
   if (!(c.gyrocompass_s >= c.level_s && c.gyrocompass_s <= 3600.0)) bad("gyrocompass_s must be within [level_s, 3600] s");
   if (!(c.heading_speed_mps > 0.0 && c.heading_speed_mps < 1000.0)) bad("heading_speed_mps must be within (0, 1000) m/s");
+  if (!(c.height_hold_sigma_m >= 0.0 && c.height_hold_sigma_m <= 10000.0))
+    bad("height_hold_sigma_m must be 0 (off) or within (0, 10000] m");
+  if (!(c.height_hold_interval_s > 0.0 && c.height_hold_interval_s <= 60.0))
+    bad("height_hold_interval_s must be within (0, 60] s");
   if (!(std::abs(c.fallback_lat_rad) < core::kPi / 2)) bad("fallback latitude must be within ±90° (exclusive)");
   if (!std::isfinite(c.fallback_lon_rad)) bad("fallback longitude must be finite");
   if (!(c.fallback_height_m > -12000.0 && c.fallback_height_m < 100000.0)) bad("fallback height must be within −12000…100000 m");
@@ -128,6 +132,8 @@ struct TerminalNavigator::Impl {
   Sums window, block;  ///< gyrocompass window and its current 1-s block
   std::optional<GnssObservation> last_fix;
   std::optional<core::GnssInsFilter> filter;
+  double hold_height_m = 0.0;              ///< the height the hold keeps (after the last fix)
+  std::optional<core::GpsTimeNs> last_hold;  ///< time of the last hold measurement in this outage
   std::uint64_t applied = 0, refused = 0, stale = 0, refused_imu = 0;
 
   void reset() {
@@ -163,6 +169,7 @@ struct TerminalNavigator::Impl {
         return;
       }
       t = inc.t;
+      hold_height();
       return;
     }
     have_time = true;
@@ -250,6 +257,21 @@ struct TerminalNavigator::Impl {
     s.v_enu_mps = v;
   }
 
+  void hold_height() {
+    if (!(cfg.height_hold_sigma_m > 0.0) || filter->status() != core::GnssInsStatus::InertialOnly) {
+      last_hold.reset();
+      return;
+    }
+    const auto interval = static_cast<core::GpsTimeNs>(cfg.height_hold_interval_s * 1e9);
+    if (last_hold && t - *last_hold < interval) return;
+    try {
+      filter->update_height(hold_height_m, cfg.height_hold_sigma_m);
+    } catch (const std::invalid_argument&) {
+      // A covariance that cannot take the measurement: the hold is skipped this time.
+    }
+    last_hold = t;
+  }
+
   void start_filter(const core::NavState& s, const core::GnssInsInitialSigma& sig) {
     core::GnssInsConfig fc;
     fc.noise = core::gnss_ins_noise_from(cfg.filter_imu, imu_rate_hz());
@@ -258,6 +280,8 @@ struct TerminalNavigator::Impl {
     fc.initial_sigma.accel_bias_mps2.setConstant(std::max(cfg.filter_imu.accel.bias_mps2.cwiseAbs().maxCoeff(), 1e-5));
     fc.lever_arm_b_m = cfg.lever_arm_b_m;
     filter.emplace(s, fc);
+    hold_height_m = s.height_m;
+    last_hold.reset();
     phase = Phase::Navigating;
   }
 
@@ -299,6 +323,7 @@ struct TerminalNavigator::Impl {
   void apply(const core::GnssFix& fix) {
     try {
       filter->update(fix);
+      hold_height_m = filter->state().height_m;
       ++applied;
     } catch (const std::invalid_argument&) {
       ++refused;

@@ -210,7 +210,7 @@ VirtualTerminalConfig virtual_terminal_config_from_json(const std::string& json_
   if (!j.is_object()) throw std::invalid_argument("virtual terminal config: the document must be a JSON object");
   object_with_keys(j, "", {"seed", "gyro", "accel", "output_format", "output_rate_hz", "imu_source", "internal_imu_rate_hz",
                            "sdk_port", "latitude_deg", "longitude_deg", "height_m", "temperature_c", "filter_imu",
-                           "lever_arm_m", "gyrocompass_s"});
+                           "lever_arm_m", "gyrocompass_s", "height_hold_sigma_m"});
 
   VirtualTerminalConfig c = std::move(base);
   if (j.contains("seed")) {
@@ -264,6 +264,8 @@ VirtualTerminalConfig virtual_terminal_config_from_json(const std::string& json_
   if (j.contains("lever_arm_m")) c.nav.lever_arm_b_m = vec3_below(j["lever_arm_m"], "lever_arm_m", 100.0, "m");
   if (j.contains("gyrocompass_s"))
     c.nav.gyrocompass_s = number_within(j["gyrocompass_s"], "gyrocompass_s", std::max(1.0, c.nav.level_s), 3600.0, "s");
+  if (j.contains("height_hold_sigma_m"))
+    c.nav.height_hold_sigma_m = number_within(j["height_hold_sigma_m"], "height_hold_sigma_m", 0.0, 10000.0, "m (0 = off)");
   return c;
 }
 

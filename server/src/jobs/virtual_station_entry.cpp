@@ -30,9 +30,11 @@ nlohmann::json validation_truth(const drivers::emulators::VirtualTerminalConfig&
   terminal["output_format"] = std::string(drivers::emulators::to_string(c.output_format));
   terminal["output_rate_hz"] = c.output_rate_hz;
   terminal["imu_source"] = std::string(drivers::emulators::to_string(c.imu_source));
-  // The grade its navigation filter is tuned for, and where its GNSS antenna sits.
+  // The grade its navigation filter is tuned for, where its GNSS antenna sits,
+  // and the 1σ of its outage height hold (0 = none).
   terminal["filter_imu"] = nlohmann::json::parse(drivers::formats::imu_error_model_to_json(c.nav.filter_imu));
   terminal["lever_arm_m"] = {c.nav.lever_arm_b_m[0], c.nav.lever_arm_b_m[1], c.nav.lever_arm_b_m[2]};
+  terminal["height_hold_sigma_m"] = c.nav.height_hold_sigma_m;
   return {{"terminal", terminal}};
 }
 

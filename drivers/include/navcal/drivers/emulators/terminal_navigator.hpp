@@ -32,6 +32,13 @@
 // After alignment each increment is a filter prediction and each fix (within
 // the filter's time window of the filter time) a measurement update; a fix or
 // increment the filter refuses is counted, never thrown to the caller.
+// Height hold: while inertial-only (an outage, or no GNSS at all) the filter
+// takes, every `height_hold_interval_s`, the IMU height it had after the last
+// applied fix (or at the start, without one) as a height measurement of 1σ
+// `height_hold_sigma_m` (GnssInsFilter::update_height), as a terminal without a
+// barometer holds its vertical channel; the horizontal drift is left to the IMU.
+// 0 turns the hold off, and the vertical error then grows about e-fold every
+// 10 min (after an hour, kilometres to tens of kilometres with a tactical IMU).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -70,6 +77,10 @@ struct TerminalNavConfig {
   double level_s = 1.0;            ///< levelling interval [s] (> 0)
   double gyrocompass_s = 60.0;     ///< static interval for gyrocompassing [s] (≥ level_s)
   double heading_speed_mps = 3.0;  ///< speed above which the GNSS course gives the heading [m/s] (> 0)
+  /// Height hold during an outage: 1σ [m] (0 = off, else within (0, 10000]) and
+  /// the interval between hold measurements [s] (within (0, 60]).
+  double height_hold_sigma_m = 5.0;
+  double height_hold_interval_s = 1.0;
   /// Position used when gyrocompassing without any fix (the lab).
   double fallback_lat_rad = 0.0;
   double fallback_lon_rad = 0.0;

@@ -71,7 +71,8 @@ struct VirtualTerminalConfig {
 /// "latitude_deg", "longitude_deg", "height_m", "temperature_c",
 /// "gyro": {…}, "accel": {…} (exactly as E.json, formats::imu_error_model_from_json),
 /// "filter_imu": {"gyro": {…}, "accel": {…}} (the grade the filter expects, E.json form),
-/// "lever_arm_m": [x, y, z] (body frame), "gyrocompass_s"} into a config. Absent
+/// "lever_arm_m": [x, y, z] (body frame), "gyrocompass_s", "height_hold_sigma_m"
+/// (the outage height hold's 1σ, 0 = off)} into a config. Absent
 /// fields keep the base's values (each error term of gyro/accel separately).
 /// Throws std::invalid_argument naming the field.
 VirtualTerminalConfig virtual_terminal_config_from_json(const std::string& json_text, VirtualTerminalConfig base = {});
