@@ -16,7 +16,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
+#include <ostream>
 #include <optional>
 #include <string>
 #include <vector>
@@ -200,64 +202,272 @@ bool is_multiple(core::GpsTimeNs t, std::int64_t period_ns) { return t % period_
 
 }  // namespace
 
-// Tactical IMU, DGNSS at 10 Hz through accelerations and turns, then a 60 s
-// outage: the filter's inertial drift over the outage is of the order of a
-// metre, and the status follows the GNSS (aided / inertial only / aided).
-TEST(VirtualTerminalNav, TacticalImuDriftsAboutAMetreOverASixtySecondOutage) {
-  VirtualTerminal vt(nav_config(TerminalOutputFormat::Gpfpd, 10.0));
-  std::vector<TerminalNavOutput> outs;
-  vt.set_nav_output_observer([&](const TerminalNavOutput& o) { outs.push_back(o); });
-  const auto feed = vt.feed();
+// ───────────── the drift through a GNSS outage follows from the IMU grade ─────────────
+//
+// The physics. During an outage the tilt error ψ of the platform random-walks
+// with the gyro's angle random walk N (ψ(t) = N·W(t)); the horizontal position
+// error it causes, p(t) = g·∫₀ᵗ (t−s)·ψ(s) ds, has the 1σ g·N·√(t⁵/20) per
+// horizontal axis (1.78 m after 60 s for N = 0.1 °/√h). No filter can do better
+// than that: it is the noise of the IMU after the last fix. On top of it come the
+// tilt and bias errors the filter is left with at the cut (with ARW 0.1 °/√h and
+// DGNSS velocity of 0.05 m/s the tilt is known to about 1e-4 rad, another ~2 m
+// per axis after 60 s), the heading error times the distance travelled, and the
+// residual gyro bias (g·ε·t³/6). The filter's own covariance carries all of these.
+//
+// So the test, for two grades, over several seeds of the IMU and fix noise:
+//   - the filter's 1σ per horizontal axis at cut + t is at least the ARW term;
+//   - the drift the terminal really shows agrees with that 1σ: Σ|d|²/Σσ² is
+//     within the 99.9 % chi-square interval for 2·seeds degrees of freedom;
+//   - the status follows the GNSS (aided, inertial-only from 1 s after the
+//     cut, aided again after it);
+// and for the grade whose drift §5.7 puts at about a metre (RTK H ≤ 1.2 m after
+// 60 s), the RMS horizontal drift is at most 1.2 m (over the 16 seeds of an
+// optimised build; 4 in Debug are too few for it). With the tactical grade the
+// issue names (gyro bias 1 °/h, ARW 0.1 °/√h) the 60-s drift is 3–4 m RMS
+// horizontally (2.5–3 m per axis, against §5.7's DGNSS H ≤ 3.0 m): the ARW alone
+// makes 2.5 m of it, which is why a metre takes an ARW of about 0.02 °/√h.
 
-  const core::Scenario s = scenario({hold(5), accel(10, 10), hold(20), turn(15, 90), hold(20), turn(20, -120), accel(10, 5),
-                                     hold(20), turn(10, 60), hold(30), turn(20, -45), hold(25), turn(15, 90), hold(30), hold(30)});
-  const double outage_start_s = 200.0, outage_s = 60.0;
-  const core::GpsTimeNs t_out0 = kStart + static_cast<core::GpsTimeNs>(outage_start_s * 1e9);
-  const core::GpsTimeNs t_out1 = t_out0 + static_cast<core::GpsTimeNs>(outage_s * 1e9);
-  std::map<core::GpsTimeNs, core::TruthEpoch> truth;  // at the 10 Hz output epochs
+namespace {
+
+#if defined(__OPTIMIZE__)
+constexpr int kOutageSeeds = 16;
+#else
+constexpr int kOutageSeeds = 4;  // the unoptimised filter: fewer runs, the checks that hold for 4
+#endif
+
+struct ImuGrade {
+  const char* name;
+  double arw_dpsh;                 ///< truth and filter grade
+  double sigma_h_m, sigma_v_m, sigma_vel_mps;
+  core::NavSolution solution;
+};
+
+void PrintTo(const ImuGrade& g, std::ostream* os) { *os << g.name; }
+
+/// The truth IMU: the tactical biases and VRW of tactical_truth_imu(), the grade's ARW.
+core::ImuErrorModel truth_imu(const ImuGrade& g) {
+  core::ImuErrorModel m = tactical_truth_imu();
+  m.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(g.arw_dpsh);
+  return m;
+}
+
+/// Turns and accelerations every 20–40 s (the biases and the tilt become
+/// observable), then a straight cruise at 15 m/s; the cut comes 30 s into it.
+core::Scenario outage_scenario(double outage_s) {
+  return scenario({hold(10), accel(10, 10), turn(30, 90), hold(20), turn(30, -120), accel(20, 5), turn(20, 60), hold(20),
+                   turn(20, -45), hold(20), turn(20, 90), hold(20), turn(20, -60), hold(20), turn(10, 30), hold(40 + outage_s)},
+                  45.0);
+}
+constexpr double kOutageCut_s = 310.0;  // 30 s after the last turn
+
+/// The horizontal error and the filter's 1σ (east, north) at one time after the cut.
+struct DriftSample {
+  Eigen::Vector2d error_en_m = Eigen::Vector2d::Zero();
+  Eigen::Vector2d sigma_en_m = Eigen::Vector2d::Zero();
+  double error_up_m = 0.0, sigma_up_m = 0.0;
+};
+
+/// One run: the terminal on the grade's IMU and fixes (seeded), GNSS cut at
+/// kOutageCut_s for outage_s, the drift at each of `at_s` after the cut; the
+/// terminal's outage height hold at its default unless given.
+std::vector<DriftSample> outage_run(const ImuGrade& g, std::uint64_t seed, double outage_s, const std::vector<double>& at_s,
+                                    std::optional<double> height_hold_sigma_m = std::nullopt) {
+  VirtualTerminalConfig cfg = nav_config(TerminalOutputFormat::Gpfpd, 10.0);
+  cfg.nav.filter_imu.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(g.arw_dpsh);
+  if (height_hold_sigma_m) cfg.nav.height_hold_sigma_m = *height_hold_sigma_m;
+  VirtualTerminal vt(cfg);
+  const core::GpsTimeNs t_cut = kStart + static_cast<core::GpsTimeNs>(kOutageCut_s * 1e9);
+  const core::GpsTimeNs t_back = t_cut + static_cast<core::GpsTimeNs>(outage_s * 1e9);
+  std::map<core::GpsTimeNs, TerminalNavOutput> outs;
+  const TerminalNavMode aided_mode = g.solution == core::NavSolution::RtkFixed ? TerminalNavMode::Rtk : TerminalNavMode::Gnss;
+  vt.set_nav_output_observer([&](const TerminalNavOutput& o) {
+    const double since_start = static_cast<double>(o.epoch.t - kStart) * 1e-9;
+    if (o.epoch.t < t_cut && since_start > 60.0) {
+      EXPECT_EQ(o.mode, aided_mode) << g.name << " seed " << seed << " at " << since_start << " s";
+    } else if (o.epoch.t > t_cut + 1'100'000'000 && o.epoch.t <= t_back) {
+      EXPECT_EQ(o.mode, TerminalNavMode::Inertial) << g.name << " seed " << seed << " at " << since_start << " s";
+      EXPECT_EQ(o.epoch.solution, core::NavSolution::InertialOnly);
+    } else if (o.epoch.t > t_back + 500'000'000) {
+      EXPECT_EQ(o.mode, aided_mode) << g.name << " seed " << seed << " at " << since_start << " s";
+    }
+    for (double a : at_s)
+      if (o.epoch.t == t_cut + static_cast<core::GpsTimeNs>(a * 1e9)) outs[o.epoch.t] = o;
+  });
+  const auto feed = vt.feed();
   FixMaker fixes;
-  core::synthesize_imu(s, 200.0, tactical_truth_imu(), 5, [&](const core::TruthEpoch& e, const core::ImuIncrement* inc) {
+  fixes.n = core::NormalStream(7000 + seed);
+  fixes.sigma_h = g.sigma_h_m;
+  fixes.sigma_v = g.sigma_v_m;
+  fixes.sigma_vel = g.sigma_vel_mps;
+  fixes.solution = g.solution;
+  std::map<core::GpsTimeNs, core::TruthEpoch> truth;
+  core::synthesize_imu(outage_scenario(outage_s), 200.0, truth_imu(g), seed, [&](const core::TruthEpoch& e, const core::ImuIncrement* inc) {
     if (!inc) return;
     feed.imu(*inc);
     if (!is_multiple(e.t, 100'000'000)) return;
-    truth[e.t] = e;
-    if (e.t < t_out0 || e.t >= t_out1) feed.gnss(fixes.make(e));
+    for (double a : at_s)
+      if (e.t == t_cut + static_cast<core::GpsTimeNs>(a * 1e9)) truth[e.t] = e;
+    if (e.t < t_cut || e.t > t_back) feed.gnss(fixes.make(e));
   });
-
-  ASSERT_GT(outs.size(), 2000u);
-  double aided_sq = 0.0;
-  int aided_n = 0, checked_inertial = 0;
-  std::optional<double> drift;
-  for (const auto& o : outs) {
-    ASSERT_TRUE(is_multiple(o.epoch.t, 100'000'000)) << o.epoch.t;
-    const double since_start = static_cast<double>(o.epoch.t - kStart) * 1e-9;
-    if (since_start < 40.0) continue;  // alignment (heading from the course once moving) and convergence
-    const auto& tr = truth.at(o.epoch.t);
-    const double err = horizontal_error_m(o.epoch.lat_rad, o.epoch.lon_rad, tr.lat_rad, tr.lon_rad);
-    if (o.epoch.t < t_out0) {
-      EXPECT_EQ(o.mode, TerminalNavMode::Gnss) << since_start;
-      EXPECT_EQ(o.epoch.solution, core::NavSolution::Dgnss);
-      aided_sq += err * err;
-      ++aided_n;
-    } else if (o.epoch.t > t_out0 + 1'100'000'000 && o.epoch.t <= t_out1) {
-      EXPECT_EQ(o.mode, TerminalNavMode::Inertial) << since_start;
-      EXPECT_EQ(o.epoch.solution, core::NavSolution::InertialOnly);
-      ++checked_inertial;
-      if (o.epoch.t == t_out1) drift = err;  // sent before the first fix after the outage
-    } else if (o.epoch.t > t_out1 + 500'000'000) {
-      EXPECT_EQ(o.mode, TerminalNavMode::Gnss) << since_start;
+  std::vector<DriftSample> r;
+  for (double a : at_s) {
+    const core::GpsTimeNs t = t_cut + static_cast<core::GpsTimeNs>(a * 1e9);
+    if (!outs.count(t) || !truth.count(t)) {
+      ADD_FAILURE() << g.name << " seed " << seed << ": no output or truth at cut + " << a << " s";
+      return {};
     }
+    const auto& o = outs.at(t);
+    const auto& tr = truth.at(t);
+    const auto rc = core::radii_of_curvature(tr.lat_rad);
+    DriftSample d;
+    d.error_en_m = {core::wrap_pi(o.epoch.lon_rad - tr.lon_rad) * (rc.prime_vertical_m + tr.height_m) * std::cos(tr.lat_rad),
+                    (o.epoch.lat_rad - tr.lat_rad) * (rc.meridian_m + tr.height_m)};
+    d.sigma_en_m = o.sigma_position_enu_m.head<2>();
+    d.error_up_m = o.epoch.height_m - tr.height_m;
+    d.sigma_up_m = o.sigma_position_enu_m.z();
+    r.push_back(d);
   }
-  ASSERT_TRUE(drift.has_value());
-  EXPECT_GT(checked_inertial, 580);
-  const double aided_rms = std::sqrt(aided_sq / aided_n);
-  std::printf("[ measured ] horizontal drift after a %.0f s outage: %.3f m; aided horizontal RMS error %.3f m (fix sigma %.2f m per axis)\n",
-              outage_s, *drift, aided_rms, fixes.sigma_h);
-  EXPECT_GT(*drift, 0.1);
-  EXPECT_LT(*drift, 5.0);
-  // Aided: no worse than the fixes themselves (√2·σ horizontally), better once filtered.
-  EXPECT_LT(aided_rms, std::sqrt(2.0) * fixes.sigma_h);
-  EXPECT_GT(aided_rms, 0.02);
+  return r;
+}
+
+/// Chi-square quantile for k degrees of freedom at the standard normal quantile z
+/// (Wilson–Hilferty; within 1 % of the exact value for k ≥ 8 at |z| ≤ 3.3).
+double chi2_quantile(double k, double z) {
+  const double a = 2.0 / (9.0 * k);
+  return k * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+constexpr double kZ999 = 3.2905;  // two-sided 99.9 %
+
+/// 1σ per horizontal axis of the position error from the ARW alone, t after the cut.
+double arw_floor_m(double arw_dpsh, double t_s) {
+  return core::kStandardGravity_mps2 * core::dpsh_to_radpssqrt(arw_dpsh) * std::sqrt(std::pow(t_s, 5) / 20.0);
+}
+
+struct DriftSummary {
+  double rms_horizontal_m = 0.0;        ///< √(mean |d_EN|²)
+  double predicted_horizontal_m = 0.0;  ///< √(mean σ_E² + σ_N²)
+  double min_sigma_axis_m = 0.0;        ///< the smallest per-axis 1σ seen
+  double ratio = 0.0;                   ///< Σ|d|² / Σσ²
+  double rms_up_m = 0.0, predicted_up_m = 0.0;
+  int dof = 0;
+};
+
+DriftSummary summarise(const std::vector<DriftSample>& ds) {
+  DriftSummary s;
+  double e2 = 0.0, s2 = 0.0, u2 = 0.0, su2 = 0.0;
+  s.min_sigma_axis_m = std::numeric_limits<double>::infinity();
+  for (const auto& d : ds) {
+    e2 += d.error_en_m.squaredNorm();
+    s2 += d.sigma_en_m.squaredNorm();
+    u2 += d.error_up_m * d.error_up_m;
+    su2 += d.sigma_up_m * d.sigma_up_m;
+    s.min_sigma_axis_m = std::min(s.min_sigma_axis_m, d.sigma_en_m.minCoeff());
+  }
+  const double n = static_cast<double>(ds.size());
+  s.rms_horizontal_m = std::sqrt(e2 / n);
+  s.predicted_horizontal_m = std::sqrt(s2 / n);
+  s.rms_up_m = std::sqrt(u2 / n);
+  s.predicted_up_m = std::sqrt(su2 / n);
+  s.ratio = e2 / s2;
+  s.dof = 2 * static_cast<int>(ds.size());
+  return s;
+}
+
+class OutageDrift : public ::testing::TestWithParam<ImuGrade> {};
+
+}  // namespace
+
+TEST_P(OutageDrift, SixtySecondsFollowTheImuGradeAndTheFilterCovariance) {
+  const ImuGrade& g = GetParam();
+  std::vector<DriftSample> at60;
+  for (int seed = 1; seed <= kOutageSeeds; ++seed) {
+    const auto r = outage_run(g, static_cast<std::uint64_t>(seed), 62.0, {60.0});
+    ASSERT_EQ(r.size(), 1u);
+    at60.push_back(r[0]);
+  }
+  const DriftSummary s = summarise(at60);
+  const double floor = arw_floor_m(g.arw_dpsh, 60.0);
+  std::printf("[ measured ] %s: 60 s after the cut over %d seeds: horizontal drift RMS %.3f m (filter 1σ %.3f m; "
+              "ARW alone %.3f m per axis, %.3f m horizontal); vertical RMS %.3f m (filter %.3f m)\n",
+              g.name, kOutageSeeds, s.rms_horizontal_m, s.predicted_horizontal_m, floor, std::sqrt(2.0) * floor, s.rms_up_m,
+              s.predicted_up_m);
+  RecordProperty("drift_60s_rms_horizontal_m", std::to_string(s.rms_horizontal_m));
+  // The covariance carries at least the ARW of the outage.
+  EXPECT_GE(s.min_sigma_axis_m, floor);
+  // The terminal drifts as its filter says it does.
+  const double k = s.dof;
+  EXPECT_GE(s.ratio * k, chi2_quantile(k, -kZ999)) << "drift " << s.rms_horizontal_m << " m, 1σ " << s.predicted_horizontal_m << " m";
+  EXPECT_LE(s.ratio * k, chi2_quantile(k, kZ999)) << "drift " << s.rms_horizontal_m << " m, 1σ " << s.predicted_horizontal_m << " m";
+  if (g.solution == core::NavSolution::RtkFixed && kOutageSeeds >= 16) {
+    // §5.7: RTK H ≤ 1.2 m (1σ) after 60 s, i.e. about a metre. This needs the 16
+    // seeds of an optimised build: over 4 the RMS has a sampling spread of ±25 %.
+    EXPECT_LE(s.rms_horizontal_m, 1.2);
+    EXPECT_GE(s.rms_horizontal_m, 0.3);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Grades, OutageDrift,
+    ::testing::Values(
+        // The tactical grade of the issue and of the station: gyro bias 1 °/h, ARW 0.1 °/√h,
+        // accelerometer bias 0.3 mg, VRW 0.03 m/s/√h; DGNSS fixes per §5.6.
+        ImuGrade{"tactical_dgnss", 0.1, 0.5, 0.8, 0.05, core::NavSolution::Dgnss},
+        // The same biases with ARW 0.02 °/√h, RTK fixes per §5.6.
+        ImuGrade{"low_arw_rtk", 0.02, 0.03, 0.05, 0.02, core::NavSolution::RtkFixed}),
+    [](const ::testing::TestParamInfo<ImuGrade>& i) { return std::string(i.param.name); });
+
+// The height hold: through a 600 s outage the terminal's vertical 1σ stays near
+// the hold's 5 m and the height error within 3σ of it; without the hold the
+// vertical channel is free and its 1σ grows past 30 m (the error with it).
+TEST(OutageDriftLong, HeightHoldBoundsTheVerticalChannelThroughALongOutage) {
+  const ImuGrade g{"tactical_dgnss", 0.1, 0.5, 0.8, 0.05, core::NavSolution::Dgnss};
+  const auto held = outage_run(g, 41, 602.0, {600.0});
+  const auto free = outage_run(g, 41, 602.0, {600.0}, 0.0);
+  ASSERT_EQ(held.size(), 1u);
+  ASSERT_EQ(free.size(), 1u);
+  std::printf("[ measured ] 600 s outage: height error %.2f m (1σ %.2f m) with the hold, %.2f m (1σ %.2f m) without; "
+              "horizontal %.1f m and %.1f m\n",
+              held[0].error_up_m, held[0].sigma_up_m, free[0].error_up_m, free[0].sigma_up_m, held[0].error_en_m.norm(),
+              free[0].error_en_m.norm());
+  EXPECT_LT(held[0].sigma_up_m, 10.0);
+  EXPECT_LT(std::abs(held[0].error_up_m), 3.0 * held[0].sigma_up_m);
+  EXPECT_GT(free[0].sigma_up_m, 30.0);
+  EXPECT_LT(std::abs(free[0].error_up_m), 3.0 * free[0].sigma_up_m);
+}
+
+// 600 s and 3600 s (§7.2.8's later hold points), tactical grade, in optimised
+// builds (an hour of 200 Hz navigation per seed). Over these times the Schuler
+// loop bounds the tilt, the residual gyro biases grow the error about linearly,
+// and the filter's random-walk model of the bias instability (gnss_ins_noise_from)
+// makes its 1σ an upper bound rather than a fit: the drift must grow, and stay
+// within the 99.9 % chi-square bound of the 1σ. The height hold keeps the
+// vertical within metres, so the 3-D δ_p of §7.2.8 is the horizontal drift.
+TEST(OutageDriftLong, SixHundredAndThreeThousandSixHundredSecondsStayWithinTheFilterCovariance) {
+#if !defined(__OPTIMIZE__)
+  GTEST_SKIP() << "an hour of navigation per seed: optimised builds only";
+#else
+  constexpr int kSeeds = 6;
+  const ImuGrade g{"tactical_dgnss", 0.1, 0.5, 0.8, 0.05, core::NavSolution::Dgnss};
+  const std::vector<double> at{60.0, 600.0, 3600.0};
+  std::vector<std::vector<DriftSample>> by_time(at.size());
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    const auto r = outage_run(g, static_cast<std::uint64_t>(100 + seed), 3602.0, at);
+    ASSERT_EQ(r.size(), at.size());
+    for (std::size_t i = 0; i < at.size(); ++i) by_time[i].push_back(r[i]);
+  }
+  double last_rms = 0.0;
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    const DriftSummary s = summarise(by_time[i]);
+    std::printf("[ measured ] tactical, %.0f s after the cut over %d seeds: horizontal drift RMS %.1f m (filter 1σ %.1f m); "
+                "vertical RMS %.1f m (filter %.1f m)\n",
+                at[i], kSeeds, s.rms_horizontal_m, s.predicted_horizontal_m, s.rms_up_m, s.predicted_up_m);
+    EXPECT_GT(s.rms_horizontal_m, last_rms) << at[i] << " s";
+    EXPECT_LE(s.ratio * s.dof, chi2_quantile(s.dof, kZ999)) << at[i] << " s: drift " << s.rms_horizontal_m << " m, 1σ "
+                                                            << s.predicted_horizontal_m << " m";
+    EXPECT_GE(s.min_sigma_axis_m, arw_floor_m(g.arw_dpsh, std::min(at[i], 60.0)));
+    last_rms = s.rms_horizontal_m;
+  }
+#endif
 }
 
 // $GPFPD, then (switched over the SDK) #INSPVAXA: every sentence parses back

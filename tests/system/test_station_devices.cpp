@@ -10,6 +10,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <Eigen/Core>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -17,6 +19,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -241,8 +244,11 @@ TEST(StationDevices, FourPositionGyroBiasAndSixPositionAccelerometerAgreeWithThe
 // navcal CSV and the real binary's `analyze outage` measures the hold error; it
 // must equal the terminal's error against the truth at cut + 60 s within the
 // stated U, and with the tactical-grade IMU configured for the run (gyro bias
-// 1 °/h, ARW 0.1 °/√h) the horizontal drift must be a few metres at most
-// (SPEC §5.7 expects DGNSS H ≤ 3 m, 1σ, after 60 s; see the band below).
+// 1 °/h, ARW 0.1 °/√h) the horizontal drift must lie within the 99.9 % band of
+// the terminal's own 1σ at that epoch (its covariance, part of what the virtual
+// station publishes about its devices), which in turn must carry at least the
+// ARW's g·N·√(t⁵/20) = 1.78 m per axis. The distribution of that drift over
+// seeds is checked in tests/drivers/test_virtual_terminal_nav.cpp.
 
 namespace {
 
@@ -254,8 +260,8 @@ constexpr double kSimSpeed = 20.0;  // the unoptimised filter and synthesiser
 
 // Appendix C style: 10 s at rest (the terminal levels from the specific force),
 // then moving (it takes its heading from the GNSS course), accelerations and a turn every 20–40 s (they make the
-// accelerometer biases and the tilt observable), then a straight cruise
-// through the outage.
+// accelerometer biases and the tilt observable), then a straight cruise; the
+// cut comes 30 s into it.
 const char* const kScenario = R"({
   "start": {"gps_week": 2300, "gps_tow_s": 0},
   "initial": {"lat_deg": 39.9, "lon_deg": 116.4, "height_m": 50, "speed_mps": 0, "heading_deg": 45},
@@ -279,7 +285,7 @@ const char* const kScenario = R"({
   ]
 })";
 constexpr double kScenarioDuration_s = 400.0;
-constexpr double kCutAfter_s = 290.0;   // scenario time of the cut
+constexpr double kCutAfter_s = 320.0;   // scenario time of the cut (the last turn ends at 290 s)
 constexpr double kOutage_s = 62.0;      // signal back just after the 60 s hold point
 
 std::pair<std::string, int> split(const std::string& ep) { return {ep.substr(0, ep.rfind(':')), std::stoi(ep.substr(ep.rfind(':') + 1))}; }
@@ -344,6 +350,14 @@ TEST(StationDevices, SimulatorRunWithASixtySecondOutageIsMeasuredAgainstTheTruth
   drivers::SimGnssConfig gnss;  // DGNSS at 10 Hz, §5.6 defaults
   gnss.seed = 22;
   sim.configure_gnss(gnss);
+  // The terminal's own 1σ per horizontal axis at each output epoch.
+  std::mutex sigma_mutex;
+  std::vector<std::pair<core::GpsTimeNs, Eigen::Vector2d>> terminal_sigma;
+  vs.terminal().set_nav_output_observer([&](const drivers::emulators::TerminalNavOutput& o) {
+    if (!o.sigma_position_enu_m.allFinite()) return;
+    std::lock_guard<std::mutex> lock(sigma_mutex);
+    terminal_sigma.emplace_back(o.epoch.t, o.sigma_position_enu_m.head<2>());
+  });
   sim.arm();
   sim.run();
 
@@ -467,12 +481,24 @@ TEST(StationDevices, SimulatorRunWithASixtySecondOutageIsMeasuredAgainstTheTruth
   EXPECT_GT(U, 0.0);
   EXPECT_LE(std::abs(e3 - d60.norm()), U) << a.dump();
   EXPECT_NEAR(horizontal, d60.head<2>().norm(), 0.01);
-  // A tactical-grade IMU: metres, not tens of metres. How far it drifts depends on
-  // the manoeuvres before the cut and on the noise realisation: the same IMU fed
-  // straight into the terminal (tests/drivers/test_virtual_terminal_nav.cpp) drifts
-  // 0.84 m after that test's turns, 3.2 m after this scenario's, and this run
-  // measured 5.8 m (one seeded run; a wide band).
-  EXPECT_GT(horizontal, 0.05);
-  EXPECT_LT(horizontal, 10.0);
+  // The drift against the terminal's own 1σ at that epoch: a horizontal error
+  // with 1σ s per axis exceeds s·√(2·ln 1000) = 3.72·s with probability 0.1 %,
+  // and falls below s·√0.002 = 0.045·s with probability 0.1 %.
+  vs.terminal().set_nav_output_observer(nullptr);
+  Eigen::Vector2d sigma60 = Eigen::Vector2d::Constant(core::NavEpoch::kNaN);
+  {
+    std::lock_guard<std::mutex> lock(sigma_mutex);
+    for (const auto& [t, sg] : terminal_sigma)
+      if (t == at60->t) sigma60 = sg;
+  }
+  ASSERT_TRUE(sigma60.allFinite()) << "no terminal covariance at the 60 s epoch";
+  const double s_axis = sigma60.maxCoeff();
+  const double arw_floor = core::kStandardGravity_mps2 * core::dpsh_to_radpssqrt(0.1) * std::sqrt(std::pow(60.0, 5) / 20.0);
+  std::printf("outage: terminal 1σ at 60 s: east %.2f m, north %.2f m (ARW alone %.2f m per axis)\n", sigma60.x(), sigma60.y(),
+              arw_floor);
+  EXPECT_GE(sigma60.minCoeff(), arw_floor);
+  EXPECT_LT(horizontal, 3.72 * s_axis);
+  EXPECT_GT(horizontal, 0.045 * sigma60.minCoeff());
   RecordProperty("outage_60s_horizontal_m", std::to_string(horizontal));
+  RecordProperty("outage_60s_terminal_sigma_axis_m", std::to_string(s_axis));
 }
