@@ -222,10 +222,11 @@ bool is_multiple(core::GpsTimeNs t, std::int64_t period_ns) { return t % period_
 //     cut, aided again after it);
 // and for the grade whose drift §5.7 puts at about a metre (RTK H ≤ 1.2 m after
 // 60 s), the RMS horizontal drift is at most 1.2 m (over the 16 seeds of an
-// optimised build; 4 in Debug are too few for it). With the tactical grade the
-// issue names (gyro bias 1 °/h, ARW 0.1 °/√h) the 60-s drift is 3–4 m RMS
-// horizontally (2.5–3 m per axis, against §5.7's DGNSS H ≤ 3.0 m): the ARW alone
-// makes 2.5 m of it, which is why a metre takes an ARW of about 0.02 °/√h.
+// optimised build; 4 in Debug are too few for it). With the tactical grade of
+// the virtual station (gyro bias 1 °/h, ARW 0.1 °/√h) the 60-s drift is about
+// 4 m RMS horizontally (about 3 m per axis, against §5.7's DGNSS H ≤ 3.0 m): the
+// ARW alone makes 2.5 m of it, which is why a metre takes an ARW of about
+// 0.02 °/√h.
 
 namespace {
 
@@ -409,7 +410,7 @@ TEST_P(OutageDrift, SixtySecondsFollowTheImuGradeAndTheFilterCovariance) {
 INSTANTIATE_TEST_SUITE_P(
     Grades, OutageDrift,
     ::testing::Values(
-        // The tactical grade of the issue and of the station: gyro bias 1 °/h, ARW 0.1 °/√h,
+        // The tactical grade of the virtual station: gyro bias 1 °/h, ARW 0.1 °/√h,
         // accelerometer bias 0.3 mg, VRW 0.03 m/s/√h; DGNSS fixes per §5.6.
         ImuGrade{"tactical_dgnss", 0.1, 0.5, 0.8, 0.05, core::NavSolution::Dgnss},
         // The same biases with ARW 0.02 °/√h, RTK fixes per §5.6.
