@@ -117,14 +117,19 @@ struct Bench {
   }
 
   /// One static dwell of `seconds` of the terminal's own time, appended to `rows`.
+  /// It starts with the first sample tagged at or after the station's time now:
+  /// samples still in flight (a loaded machine leaves some in the socket) were
+  /// taken before the table reached its position or the terminal was re-mounted.
   void dwell(const std::string& step, core::TurntableTest test, core::AxisUp o, double heading_rad, double seconds,
              std::vector<core::TurntableRow>& rows) {
     link->discard_pending();
+    const core::GpsTimeNs not_before = vs->clock().now();
     std::int64_t t_first = 0;
     std::size_t n = 0;
     for (;;) {
       const auto s = link->next_imu(5000ms);
       if (!s) throw std::runtime_error("the terminal went silent during " + step);
+      if (s->device_time_ns < not_before) continue;
       if (n == 0) t_first = s->device_time_ns;
       if (static_cast<double>(s->device_time_ns - t_first) * 1e-9 >= seconds) break;
       if (!have_origin) {
