@@ -32,6 +32,7 @@
 #include "navcal/drivers/formats/gsim_imu_frame.hpp"
 #include "navcal/drivers/formats/nmea.hpp"
 #include "navcal/drivers/formats/scenario_json.hpp"
+#include "stream_session.hpp"
 
 namespace navcal::drivers::emulators {
 
@@ -314,32 +315,20 @@ struct GsimEmulator::Impl {
   std::future<void> io_done;
   std::atomic<int> bound_port{0}, bound_imu_port{0};
 
-  struct Session : std::enable_shared_from_this<Session> {
-    Session(Impl& o, tcp::socket s, bool ctl) : owner(o), socket(std::move(s)), control(ctl) {}
+  // A client of the control port (requests in, replies and subscribed events
+  // out) or of the IMU output port (the stream only; what it sends is ignored).
+  struct Session : detail::StreamSession<Session> {
+    Session(Impl& o, tcp::socket s, bool ctl) : StreamSession(std::move(s), kMaxClientBacklogBytes), owner(o), control(ctl) {}
     Impl& owner;
-    tcp::socket socket;
     const bool control;
     bool sub_truth = false, sub_pps = false;
-    std::deque<std::shared_ptr<const std::string>> out;
-    std::size_t queued_bytes = 0;
-    bool writing = false, closing = false, dropped = false, discarding = false;
+    bool discarding = false;
     std::string line;
-    std::array<char, 4096> rx{};
 
-    void start() { do_read(); }
-    void do_read() {
-      socket.async_read_some(asio::buffer(rx), [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
-        if (ec) {
-          if (!self->closing) self->drop();
-          return;
-        }
-        if (self->control) self->on_bytes(n);
-        if (!self->dropped) self->do_read();
-      });
-    }
-    void on_bytes(std::size_t n) {
+    void on_bytes(const char* data, std::size_t n) {
+      if (!control) return;
       for (std::size_t i = 0; i < n; ++i) {
-        const char c = rx[i];
+        const char c = data[i];
         if (c == '\n') {
           if (discarding) {
             discarding = false;
@@ -349,7 +338,7 @@ struct GsimEmulator::Impl {
             if (!line.empty()) owner.on_request(*this, line);
           }
           line.clear();
-          if (dropped) return;
+          if (dropped()) return;
         } else if (!discarding) {
           line.push_back(c);
           if (line.size() > kMaxRequestBytes) {
@@ -359,63 +348,20 @@ struct GsimEmulator::Impl {
         }
       }
     }
+    /// A reply or event; with the corrupt-frames fault a garbage line goes first.
     void enqueue(std::shared_ptr<const std::string> buf) {
-      if (closing) return;
+      if (closing()) return;
       if (control && owner.corrupt.load()) {
         std::string junk = owner.garbage_line();
-        if (!junk.empty()) push(std::make_shared<const std::string>(std::move(junk)));
+        if (!junk.empty()) send(std::make_shared<const std::string>(std::move(junk)));
       }
-      push(std::move(buf));
+      send(std::move(buf));
     }
-    void push(std::shared_ptr<const std::string> buf) {
-      if (queued_bytes + buf->size() > kMaxClientBacklogBytes) {
-        {
-          std::lock_guard lk(owner.mu);
-          ++owner.count.slow_clients_dropped;
-        }
-        drop();
-        return;
-      }
-      queued_bytes += buf->size();
-      out.push_back(std::move(buf));
-      if (!writing) do_write();
+    void on_overflow() {
+      std::lock_guard lk(owner.mu);
+      ++owner.count.slow_clients_dropped;
     }
-    void do_write() {
-      writing = true;
-      auto buf = out.front();
-      asio::async_write(socket, asio::buffer(*buf), [self = shared_from_this(), buf](const boost::system::error_code& ec, std::size_t) {
-        self->writing = false;
-        if (self->dropped) return;
-        if (ec) {
-          self->drop();
-          return;
-        }
-        self->queued_bytes -= self->out.front()->size();
-        self->out.pop_front();
-        if (!self->out.empty()) self->do_write();
-        else if (self->closing) self->finish_close();
-      });
-    }
-    void begin_close() {
-      closing = true;
-      if (!writing) finish_close();
-    }
-    void finish_close() {
-      boost::system::error_code ignored;
-      socket.shutdown(tcp::socket::shutdown_send, ignored);
-      socket.close(ignored);
-      owner.sessions.erase(shared_from_this());
-    }
-    void drop() {
-      if (dropped) return;
-      dropped = true;
-      closing = true;
-      boost::system::error_code ignored;
-      socket.close(ignored);
-      out.clear();
-      queued_bytes = 0;
-      owner.sessions.erase(shared_from_this());
-    }
+    void on_gone() { owner.sessions.erase(shared_from_this()); }
   };
 
   /// CorruptFrames: half of the time one line of junk, always newline-terminated,

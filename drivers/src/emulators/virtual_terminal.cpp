@@ -2,7 +2,6 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <array>
 #include <atomic>
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
@@ -11,7 +10,6 @@
 #include <boost/asio/write.hpp>
 #include <chrono>
 #include <cmath>
-#include <deque>
 #include <future>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -28,6 +26,7 @@
 #include "navcal/drivers/formats/nmea0183.hpp"
 #include "navcal/drivers/formats/novatel.hpp"
 #include "navcal/drivers/formats/scenario_json.hpp"
+#include "stream_session.hpp"
 
 namespace navcal::drivers::emulators {
 
@@ -414,116 +413,27 @@ struct VirtualTerminal::Impl {
 
   // A client connection: receives every sentence, in order; its input is read
   // only to notice that it went away.
-  struct Session : std::enable_shared_from_this<Session> {
-    Session(Impl& o, tcp::socket s) : owner(o), socket(std::move(s)) {}
+  // A client of the output stream: what it sends is ignored.
+  struct Session : detail::StreamSession<Session> {
+    Session(Impl& o, tcp::socket s) : StreamSession(std::move(s), kMaxClientBacklogBytes), owner(o) {}
     Impl& owner;
-    tcp::socket socket;
-    std::deque<std::shared_ptr<const std::string>> out;
-    std::size_t queued_bytes = 0;
-    bool writing = false, closing = false, dropped = false;
-    std::array<char, 256> rx{};
-
-    void start() { do_read(); }
-
-    void do_read() {
-      socket.async_read_some(asio::buffer(rx), [self = shared_from_this()](const boost::system::error_code& ec, std::size_t) {
-        if (ec) {
-          if (!self->closing) self->drop();
-          return;
-        }
-        self->do_read();
-      });
-    }
-
-    void enqueue(const std::shared_ptr<const std::string>& buf) {
-      if (closing) return;
-      if (queued_bytes + buf->size() > kMaxClientBacklogBytes) {
-        ++owner.slow_clients_dropped;
-        drop();
-        return;
-      }
-      out.push_back(buf);
-      queued_bytes += buf->size();
-      if (!writing) do_write();
-    }
-
-    void do_write() {
-      writing = true;
-      // The handler owns the buffer in flight: drop() may clear the queue before the
-      // write completes (the client hung up while we were sending).
-      auto buf = out.front();
-      asio::async_write(socket, asio::buffer(*buf),
-                        [self = shared_from_this(), buf](const boost::system::error_code& ec, std::size_t) {
-                          self->on_write(ec);
-                        });
-    }
-
-    void on_write(const boost::system::error_code& ec) {
-      writing = false;
-      if (dropped) return;  // the queue is gone; a write may still have completed without error
-      if (ec) {
-        drop();  // the client went away (or we closed it): quiet
-        return;
-      }
-      queued_bytes -= out.front()->size();
-      out.pop_front();
-      if (!out.empty()) do_write();
-      else if (closing) finish_close();
-    }
-
-    /// Orderly close: send what is queued, then FIN.
-    void begin_close() {
-      closing = true;
-      if (!writing) finish_close();
-    }
-
-    void finish_close() {
-      boost::system::error_code ignored;
-      socket.shutdown(tcp::socket::shutdown_send, ignored);
-      socket.close(ignored);
-      owner.sessions.erase(shared_from_this());
-    }
-
-    void drop() {
-      if (dropped) return;
-      dropped = true;
-      closing = true;
-      boost::system::error_code ignored;
-      socket.close(ignored);
-      out.clear();
-      queued_bytes = 0;
-      owner.sessions.erase(shared_from_this());
-    }
+    void on_bytes(const char*, std::size_t) {}
+    void enqueue(const std::shared_ptr<const std::string>& buf) { send(buf); }
+    void on_overflow() { ++owner.slow_clients_dropped; }
+    void on_gone() { owner.sessions.erase(shared_from_this()); }
   };
 
   // An SDK client: request lines in, one reply per request, in order. Lines
   // over kSdkMaxLine bytes get an ERR and are skipped up to their terminator.
-  struct SdkSession : std::enable_shared_from_this<SdkSession> {
-    SdkSession(Impl& o, tcp::socket s) : owner(o), socket(std::move(s)) {}
+  struct SdkSession : detail::StreamSession<SdkSession> {
+    SdkSession(Impl& o, tcp::socket s) : StreamSession(std::move(s), kMaxSdkBacklogBytes), owner(o) {}
     Impl& owner;
-    tcp::socket socket;
-    std::array<char, 512> rx{};
     std::string line;
     bool discarding = false;
-    std::deque<std::string> out;
-    std::size_t queued_bytes = 0;
-    bool writing = false, closed = false;
 
-    void start() { do_read(); }
-
-    void do_read() {
-      socket.async_read_some(asio::buffer(rx), [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
-        if (ec) {
-          self->close();
-          return;
-        }
-        self->on_bytes(std::string_view(self->rx.data(), n));
-        if (!self->closed) self->do_read();
-      });
-    }
-
-    void on_bytes(std::string_view bytes) {
-      for (const char ch : bytes) {
+    void on_bytes(const char* data, std::size_t n) {
+      for (const char ch : std::string_view(data, n)) {
+        if (dropped()) return;
         if (ch == '\n' || ch == '\r') {
           if (discarding) discarding = false;
           else if (!line.empty()) reply(owner.handle_sdk(line));
@@ -540,39 +450,9 @@ struct VirtualTerminal::Impl {
         line.push_back(ch);
       }
     }
-
-    void reply(std::string text) {
-      if (closed) return;
-      if (queued_bytes + text.size() > kMaxSdkBacklogBytes) {
-        close();
-        return;
-      }
-      queued_bytes += text.size();
-      out.push_back(std::move(text));
-      if (!writing) do_write();
-    }
-
-    void do_write() {
-      writing = true;
-      asio::async_write(socket, asio::buffer(out.front()), [self = shared_from_this()](const boost::system::error_code& ec, std::size_t) {
-        self->writing = false;
-        if (ec || self->closed) {
-          self->close();
-          return;
-        }
-        self->queued_bytes -= self->out.front().size();
-        self->out.pop_front();
-        if (!self->out.empty()) self->do_write();
-      });
-    }
-
-    void close() {
-      if (closed) return;
-      closed = true;
-      boost::system::error_code ignored;
-      socket.close(ignored);
-      owner.sdk_sessions.erase(shared_from_this());
-    }
+    void reply(std::string text) { send(std::make_shared<const std::string>(std::move(text))); }
+    void on_overflow() {}  // a client that does not read its replies: closed
+    void on_gone() { owner.sdk_sessions.erase(shared_from_this()); }
   };
 
   template <class S, class Set>
@@ -929,7 +809,7 @@ struct VirtualTerminal::Impl {
       const auto all = sessions;
       for (const auto& s : all) s->begin_close();
       const auto sdk = sdk_sessions;
-      for (const auto& s : sdk) s->close();
+      for (const auto& s : sdk) s->drop();
     });
     work.reset();
     // A client that does not read would hold its write open forever: deadline.
