@@ -4,16 +4,12 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
-#include <boost/asio/executor_work_guard.hpp>
-#include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
-#include <boost/asio/write.hpp>
 #include <charconv>
 #include <cmath>
 #include <condition_variable>
 #include <deque>
-#include <future>
 #include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -32,7 +28,7 @@
 #include "navcal/drivers/formats/gsim_imu_frame.hpp"
 #include "navcal/drivers/formats/nmea.hpp"
 #include "navcal/drivers/formats/scenario_json.hpp"
-#include "stream_session.hpp"
+#include "asio_server.hpp"
 
 namespace navcal::drivers::emulators {
 
@@ -307,12 +303,10 @@ struct GsimEmulator::Impl {
   bool flush_posted = false, serving = false;
 
   // ── network (io thread) ──
-  asio::io_context io;
-  tcp::acceptor acceptor{io}, imu_acceptor{io};
-  std::optional<asio::executor_work_guard<asio::io_context::executor_type>> work;
+  detail::IoThread net;
+  tcp::acceptor acceptor{net.io()}, imu_acceptor{net.io()};
   std::set<std::shared_ptr<Session>> sessions;
-  std::thread io_thread, producer;
-  std::future<void> io_done;
+  std::thread producer;
   std::atomic<int> bound_port{0}, bound_imu_port{0};
 
   // A client of the control port (requests in, replies and subscribed events
@@ -834,7 +828,7 @@ struct GsimEmulator::Impl {
   void post_flush_locked() {
     if (!flush_posted) {
       flush_posted = true;
-      asio::post(io, [this] { flush(); });
+      asio::post(net.io(), [this] { flush(); });
     }
   }
 
@@ -1115,44 +1109,21 @@ struct GsimEmulator::Impl {
 
   // ── lifecycle ──
 
-  void listen(tcp::acceptor& acc, int port, std::atomic<int>& bound, const char* what) {
-    boost::system::error_code ec;
-    const auto addr = asio::ip::make_address(cfg.host, ec);
-    if (ec) throw std::runtime_error(std::string("GSIM emulator: cannot listen on ") + cfg.host + " for the " + what + " (not an IP address)");
-    const tcp::endpoint ep(addr, static_cast<unsigned short>(port));
-    acc.open(ep.protocol(), ec);
-    if (!ec) acc.set_option(tcp::acceptor::reuse_address(true), ec);
-    if (!ec) acc.bind(ep, ec);
-    if (!ec) acc.listen(asio::socket_base::max_listen_connections, ec);
-    if (ec) {
-      boost::system::error_code ignored;
-      acc.close(ignored);
-      throw std::runtime_error(std::string("GSIM emulator: cannot listen on ") + cfg.host + ":" + std::to_string(port) + " for the " + what +
-                               " (" + ec.message() + ")");
-    }
-    bound = acc.local_endpoint().port();
-  }
-
-  void do_accept(tcp::acceptor& acc, bool control) {
-    acc.async_accept([this, &acc, control](const boost::system::error_code& ec, tcp::socket s) {
-      if (!ec) {
-        boost::system::error_code ignored;
-        s.set_option(tcp::no_delay(true), ignored);
-        auto session = std::make_shared<Session>(*this, std::move(s), control);
-        sessions.insert(session);
-        session->start();
-      }
-      if (ec != asio::error::operation_aborted && acc.is_open()) do_accept(acc, control);
+  void accept(tcp::acceptor& acc, bool control) {
+    detail::accept_clients(acc, [this, control](tcp::socket s) {
+      auto session = std::make_shared<Session>(*this, std::move(s), control);
+      sessions.insert(session);
+      session->start();
     });
   }
 
   void start() {
-    if (io_thread.joinable()) throw std::runtime_error("GSIM emulator: already started");
-    io.restart();
-    listen(acceptor, cfg.port, bound_port, "GSIM/1 control port");
+    if (net.running()) throw std::runtime_error("GSIM emulator: already started");
+    net.prepare();
+    bound_port = detail::listen_on(acceptor, cfg.host, cfg.port, "GSIM emulator", "GSIM/1 control port");
     if (cfg.imu_port >= 0) {
       try {
-        listen(imu_acceptor, cfg.imu_port, bound_imu_port, "IMU output port");
+        bound_imu_port = detail::listen_on(imu_acceptor, cfg.host, cfg.imu_port, "GSIM emulator", "IMU output port");
       } catch (...) {
         boost::system::error_code ignored;
         acceptor.close(ignored);
@@ -1169,15 +1140,9 @@ struct GsimEmulator::Impl {
     }
     // The producer first: the io thread compares thread ids with it.
     producer = std::thread([this] { producer_loop(); });
-    work.emplace(asio::make_work_guard(io));
-    do_accept(acceptor, true);
-    if (cfg.imu_port >= 0) do_accept(imu_acceptor, false);
-    std::promise<void> done;
-    io_done = done.get_future();
-    io_thread = std::thread([this, done = std::move(done)]() mutable {
-      io.run();
-      done.set_value();
-    });
+    accept(acceptor, true);
+    if (cfg.imu_port >= 0) accept(imu_acceptor, false);
+    net.start();
   }
 
   void stop() noexcept {
@@ -1192,17 +1157,14 @@ struct GsimEmulator::Impl {
     }
     out_cv.notify_all();
     if (producer.joinable()) producer.join();
-    if (!io_thread.joinable()) return;
-    asio::post(io, [this] {
+    if (!net.running()) return;
+    net.stop([this] {
       boost::system::error_code ignored;
       acceptor.close(ignored);
       imu_acceptor.close(ignored);
       const auto all = sessions;
       for (const auto& s : all) s->begin_close();
     });
-    work.reset();
-    if (io_done.wait_for(std::chrono::seconds(2)) != std::future_status::ready) io.stop();
-    io_thread.join();
     sessions.clear();
     boost::system::error_code ignored;
     acceptor.close(ignored);
@@ -1210,7 +1172,7 @@ struct GsimEmulator::Impl {
   }
 
   void drop_all() {
-    asio::post(io, [this] {
+    asio::post(net.io(), [this] {
       const auto all = sessions;
       for (const auto& s : all) s->drop();
     });
@@ -1239,7 +1201,7 @@ std::string GsimEmulator::imu_endpoint() const { return impl_->cfg.host + ":" + 
 void GsimEmulator::inject(SimFault f) {
   switch (f) {
     case SimFault::DropConnections:
-      if (impl_->io_thread.joinable()) impl_->drop_all();
+      if (impl_->net.running()) impl_->drop_all();
       break;
     case SimFault::StallReplies: impl_->stall = true; break;
     case SimFault::CorruptFrames: impl_->corrupt = true; break;

@@ -3,14 +3,10 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <atomic>
-#include <boost/asio/executor_work_guard.hpp>
-#include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
-#include <boost/asio/write.hpp>
 #include <chrono>
 #include <cmath>
-#include <future>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -26,7 +22,7 @@
 #include "navcal/drivers/formats/nmea0183.hpp"
 #include "navcal/drivers/formats/novatel.hpp"
 #include "navcal/drivers/formats/scenario_json.hpp"
-#include "stream_session.hpp"
+#include "asio_server.hpp"
 
 namespace navcal::drivers::emulators {
 
@@ -401,14 +397,11 @@ struct VirtualTerminal::Impl {
   bool running = false;  ///< under out_mu
 
   // ── network side (io thread only, except start/stop when it is not running) ──
-  asio::io_context io;
-  tcp::acceptor acceptor{io};
-  tcp::acceptor sdk_acceptor{io};
-  std::optional<asio::executor_work_guard<asio::io_context::executor_type>> work;
+  detail::IoThread net;
+  tcp::acceptor acceptor{net.io()};
+  tcp::acceptor sdk_acceptor{net.io()};
   std::set<std::shared_ptr<Session>> sessions;
   std::set<std::shared_ptr<SdkSession>> sdk_sessions;
-  std::thread io_thread;
-  std::future<void> io_done;
   std::atomic<int> bound_port{0}, bound_sdk_port{0};
 
   // A client connection: receives every sentence, in order; its input is read
@@ -455,17 +448,12 @@ struct VirtualTerminal::Impl {
     void on_gone() { owner.sdk_sessions.erase(shared_from_this()); }
   };
 
-  template <class S, class Set>
-  void accept_loop(tcp::acceptor& a, Set& set) {
-    a.async_accept([this, &a, &set](const boost::system::error_code& ec, tcp::socket s) {
-      if (!ec) {
-        boost::system::error_code ignored;
-        s.set_option(tcp::no_delay(true), ignored);
-        auto session = std::make_shared<S>(*this, std::move(s));
-        set.insert(session);
-        session->start();
-      }
-      if (ec != asio::error::operation_aborted && a.is_open()) accept_loop<S>(a, set);
+  template <class S>
+  void accept(tcp::acceptor& a, std::set<std::shared_ptr<S>>& set) {
+    detail::accept_clients(a, [this, &set](tcp::socket s) {
+      auto session = std::make_shared<S>(*this, std::move(s));
+      set.insert(session);
+      session->start();
     });
   }
 
@@ -495,7 +483,7 @@ struct VirtualTerminal::Impl {
     sent += sentences;
     if (!flush_posted) {
       flush_posted = true;
-      asio::post(io, [this] { flush(); });
+      asio::post(net.io(), [this] { flush(); });
     }
   }
 
@@ -749,50 +737,27 @@ struct VirtualTerminal::Impl {
 
   // ── lifecycle ──
 
-  void listen(tcp::acceptor& a, int port, const char* what) {
-    boost::system::error_code ec;
-    const auto addr = asio::ip::make_address(cfg.host, ec);
-    if (ec) throw std::runtime_error(std::string("virtual terminal: cannot listen (") + what + ") on " + cfg.host + ":" + std::to_string(port) + " (not an IP address)");
-    const tcp::endpoint ep(addr, static_cast<unsigned short>(port));
-    a.open(ep.protocol(), ec);
-    if (!ec) a.set_option(tcp::acceptor::reuse_address(true), ec);
-    if (!ec) a.bind(ep, ec);
-    if (!ec) a.listen(asio::socket_base::max_listen_connections, ec);
-    if (ec) {
-      boost::system::error_code ignored;
-      a.close(ignored);
-      throw std::runtime_error(std::string("virtual terminal: cannot listen (") + what + ") on " + cfg.host + ":" + std::to_string(port) + " (" + ec.message() + ")");
-    }
-  }
-
   void start() {
-    if (io_thread.joinable()) throw std::runtime_error("virtual terminal: already started");
-    io.restart();
-    listen(acceptor, cfg.port, "output");
+    if (net.running()) throw std::runtime_error("virtual terminal: already started");
+    net.prepare();
+    const int port = detail::listen_on(acceptor, cfg.host, cfg.port, "virtual terminal", "output port");
     try {
-      listen(sdk_acceptor, cfg.sdk_port, "SDK");
+      bound_sdk_port = detail::listen_on(sdk_acceptor, cfg.host, cfg.sdk_port, "virtual terminal", "SDK port");
     } catch (...) {
       boost::system::error_code ignored;
       acceptor.close(ignored);
       throw;
     }
-    bound_port = acceptor.local_endpoint().port();
-    bound_sdk_port = sdk_acceptor.local_endpoint().port();
+    bound_port = port;
     {
       std::lock_guard lk(out_mu);
       outbox.clear();
       flush_posted = false;
       running = true;
     }
-    work.emplace(asio::make_work_guard(io));
-    accept_loop<Session>(acceptor, sessions);
-    accept_loop<SdkSession>(sdk_acceptor, sdk_sessions);
-    std::promise<void> done;
-    io_done = done.get_future();
-    io_thread = std::thread([this, done = std::move(done)]() mutable {
-      io.run();
-      done.set_value();
-    });
+    accept(acceptor, sessions);
+    accept(sdk_acceptor, sdk_sessions);
+    net.start();
   }
 
   void stop() noexcept {
@@ -800,9 +765,9 @@ struct VirtualTerminal::Impl {
       std::lock_guard lk(out_mu);
       running = false;
     }
-    if (!io_thread.joinable()) return;
+    if (!net.running()) return;
     // Stop accepting, let every client receive what is queued, then FIN.
-    asio::post(io, [this] {
+    net.stop([this] {
       boost::system::error_code ignored;
       acceptor.close(ignored);
       sdk_acceptor.close(ignored);
@@ -811,10 +776,6 @@ struct VirtualTerminal::Impl {
       const auto sdk = sdk_sessions;
       for (const auto& s : sdk) s->drop();
     });
-    work.reset();
-    // A client that does not read would hold its write open forever: deadline.
-    if (io_done.wait_for(std::chrono::seconds(2)) != std::future_status::ready) io.stop();
-    io_thread.join();
     sessions.clear();  // the io thread is gone: safe to drop what is left
     sdk_sessions.clear();
     boost::system::error_code ignored;

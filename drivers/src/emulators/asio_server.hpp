@@ -1,6 +1,10 @@
 #pragma once
-// One TCP client of an emulator's stream or line server (private to the
-// emulators; Boost.Asio). Everything runs on the server's io_context thread.
+// The TCP server parts the emulators share (private to them; Boost.Asio): a
+// listening acceptor, the accept loop, the io_context's own thread, and one
+// session per client.
+//
+// StreamSession: one TCP client of an emulator's stream or line server.
+// Everything runs on the server's io_context thread.
 //
 // Writing: buffers are queued and written one at a time, in order. A client
 // whose backlog would pass `max_backlog_bytes` is dropped: too slow to keep, and
@@ -16,14 +20,98 @@
 //   void on_overflow();                              // before a drop for backlog (count it)
 //   void on_gone();                                  // the session is closed: forget it
 #include <array>
+#include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
 #include <boost/asio/write.hpp>
+#include <chrono>
 #include <cstddef>
 #include <deque>
+#include <future>
 #include <memory>
+#include <optional>
+#include <stdexcept>
 #include <string>
+#include <thread>
+#include <utility>
 
 namespace navcal::drivers::emulators::detail {
+
+/// Opens `acceptor` on host:port (0 = any free port) and listens; returns the
+/// bound port. Throws std::runtime_error "<who>: cannot listen on host:port for
+/// the <what> (reason)", the acceptor closed.
+inline int listen_on(boost::asio::ip::tcp::acceptor& acceptor, const std::string& host, int port, const std::string& who,
+                     const std::string& what) {
+  using boost::asio::ip::tcp;
+  const auto refuse = [&](const std::string& reason) {
+    boost::system::error_code ignored;
+    acceptor.close(ignored);
+    throw std::runtime_error(who + ": cannot listen on " + host + ":" + std::to_string(port) + " for the " + what + " (" + reason + ")");
+  };
+  boost::system::error_code ec;
+  const auto addr = boost::asio::ip::make_address(host, ec);
+  if (ec) refuse("not an IP address");
+  const tcp::endpoint ep(addr, static_cast<unsigned short>(port));
+  acceptor.open(ep.protocol(), ec);
+  if (!ec) acceptor.set_option(tcp::acceptor::reuse_address(true), ec);
+  if (!ec) acceptor.bind(ep, ec);
+  if (!ec) acceptor.listen(boost::asio::socket_base::max_listen_connections, ec);
+  if (ec) refuse(ec.message());
+  return acceptor.local_endpoint().port();
+}
+
+/// Accepts clients on `acceptor` until it is closed; each socket (TCP_NODELAY
+/// set) goes to `on_client(tcp::socket)`. On the io thread.
+template <class OnClient>
+void accept_clients(boost::asio::ip::tcp::acceptor& acceptor, OnClient on_client) {
+  acceptor.async_accept([&acceptor, on_client](const boost::system::error_code& ec, boost::asio::ip::tcp::socket s) mutable {
+    if (!ec) {
+      boost::system::error_code ignored;
+      s.set_option(boost::asio::ip::tcp::no_delay(true), ignored);
+      on_client(std::move(s));
+    }
+    if (ec != boost::asio::error::operation_aborted && acceptor.is_open()) accept_clients(acceptor, std::move(on_client));
+  });
+}
+
+/// The io_context and the thread that runs it, from start() until stop().
+class IoThread {
+ public:
+  boost::asio::io_context& io() { return io_; }
+  bool running() const { return thread_.joinable(); }
+
+  /// Before listening: readies the context (it may have run before).
+  void prepare() { io_.restart(); }
+  /// Runs the context on its own thread (kept alive until stop()).
+  void start() {
+    work_.emplace(boost::asio::make_work_guard(io_));
+    std::promise<void> done;
+    done_ = done.get_future();
+    thread_ = std::thread([this, done = std::move(done)]() mutable {
+      io_.run();
+      done.set_value();
+    });
+  }
+  /// Runs `close` on the io thread (close the acceptors, begin closing the
+  /// sessions), lets what it leaves queued finish for up to `deadline` (a client
+  /// that does not read would hold its write open for ever), then stops the
+  /// context and joins. Nothing when not running.
+  template <class Close>
+  void stop(Close close, std::chrono::milliseconds deadline = std::chrono::seconds(2)) {
+    if (!thread_.joinable()) return;
+    boost::asio::post(io_, std::move(close));
+    work_.reset();
+    if (done_.wait_for(deadline) != std::future_status::ready) io_.stop();
+    thread_.join();
+  }
+
+ private:
+  boost::asio::io_context io_;
+  std::optional<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> work_;
+  std::thread thread_;
+  std::future<void> done_;
+};
 
 template <class Derived>
 class StreamSession : public std::enable_shared_from_this<Derived> {
