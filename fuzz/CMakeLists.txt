@@ -23,9 +23,14 @@ set(NAVCAL_FUZZ_TARGETS
 add_custom_target(navcal_fuzz)
 foreach(name IN LISTS NAVCAL_FUZZ_TARGETS)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
-  target_link_libraries(fuzz_${name} PRIVATE navcal::drivers)
-  # Internal headers of navcal::drivers (terminal_stream.hpp), usable from here.
-  target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR}/drivers/src)
+  if(name STREQUAL "caltt3" OR name STREQUAL "terminal_stream")
+    # Device-protocol code of navcal::drivers; its internal headers (terminal_stream.hpp) are usable from here.
+    target_link_libraries(fuzz_${name} PRIVATE navcal::drivers)
+    target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR}/drivers/src)
+  else()
+    # The record formats alone: no sockets, no libmodbus.
+    target_link_libraries(fuzz_${name} PRIVATE navcal::formats)
+  endif()
   target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
                                               -fno-omit-frame-pointer)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -3,6 +3,5 @@ target_sources(navcal_server PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/procedure.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/scale_factor_procedure.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/job_service.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/src/jobs/virtual_station_entry.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/record_export.cpp
 )

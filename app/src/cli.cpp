@@ -5,7 +5,6 @@
 #include <fstream>
 #include <sstream>
 
-#include "navcal/db/database.hpp"
 
 namespace fs = std::filesystem;
 
@@ -66,13 +65,6 @@ std::string read_file(const std::string& path) {
   ss << in.rdbuf();
   if (in.bad()) throw InputError("error while reading " + path);
   return std::move(ss).str();
-}
-
-std::shared_ptr<db::Database> open_db(const fs::path& data_dir) {
-  std::error_code ec;
-  fs::create_directories(data_dir, ec);
-  if (ec) throw std::runtime_error("cannot create the data directory " + data_dir.string() + ": " + ec.message());
-  return db::Database::open((data_dir / "navcal.db").string());
 }
 
 std::pair<std::string, int> parse_listen(const std::string& v) {

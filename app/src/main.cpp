@@ -1,6 +1,7 @@
 // navcal — the executable: subcommands serve, token, user, export, scenario, analyze, convert, version.
 #include <spdlog/spdlog.h>
 
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "navcal/app/stations.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/db/database.hpp"
 #include "navcal/drivers/emulators/virtual_station.hpp"
@@ -22,7 +24,6 @@
 #include "navcal/server/event_bus.hpp"
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/jobs/station.hpp"
-#include "navcal/server/jobs/virtual_station_entry.hpp"
 #include "navcal/server/server.hpp"
 #include "navcal/server/version.hpp"
 
@@ -37,9 +38,11 @@ constexpr const char* kUsage = R"(navcal — calibration service for GNSS/INS in
 Usage:
   navcal serve [--listen HOST:PORT] [--data-dir DIR] [--web-root DIR]
                [--virtual-speed N] [--virtual-terminal FILE] [--virtual-latitude-deg DEG]
-               [--no-virtual-station]
+               [--virtual-stations N | --no-virtual-station]
       Start the service (default http://127.0.0.1:8080, data in ./data) with the
-      virtual station "virtual-1" running at N× real time (default 1).
+      virtual station "virtual-1" running at N× real time (default 1);
+      --virtual-stations N runs N independent ones, "virtual-1" … "virtual-N"
+      (each its own devices, clock and queue; terminal seeds differ by one).
   navcal token create --data-dir DIR --role operator|reviewer|admin [--name NAME]
       Create an API bearer token (printed once; stored hashed).
   navcal user add --data-dir DIR --username NAME --role operator|reviewer|admin
@@ -157,7 +160,8 @@ constexpr const char* kDefaultVirtualTerminal = R"({
 int cmd_serve(int argc, char** argv) {
   using namespace navcal;
   auto f = parse_flags(argc, argv, 2,
-                       {"--listen", "--data-dir", "--web-root", "--virtual-speed", "--virtual-terminal", "--virtual-latitude-deg"},
+                       {"--listen", "--data-dir", "--web-root", "--virtual-speed", "--virtual-terminal", "--virtual-latitude-deg",
+                        "--virtual-stations"},
                        {"--no-virtual-station"});
   auto [host, port] = parse_listen(f.count("--listen") ? f["--listen"] : "127.0.0.1:8080");
   const fs::path data_dir = f.count("--data-dir") ? f["--data-dir"] : "data";
@@ -166,6 +170,14 @@ int cmd_serve(int argc, char** argv) {
   if (!(speed >= 0.001 && speed <= 10000)) throw UsageError("--virtual-speed must be within 0.001…10000");
   const double lat_deg = f.count("--virtual-latitude-deg") ? parse_double("--virtual-latitude-deg", f["--virtual-latitude-deg"]) : 39.9;
   if (!(std::abs(lat_deg) <= 89.0)) throw UsageError("--virtual-latitude-deg must be within ±89°");
+  int n_virtual = 1;
+  if (f.count("--virtual-stations")) {
+    const double n = parse_double("--virtual-stations", f["--virtual-stations"]);
+    if (!(n >= 1 && n <= 64 && n == std::floor(n))) throw UsageError("--virtual-stations must be a whole number within 1…64");
+    n_virtual = static_cast<int>(n);
+  }
+  if (f.count("--no-virtual-station") && f.count("--virtual-stations"))
+    throw UsageError("--no-virtual-station and --virtual-stations exclude each other");
 
   // Block the shutdown signals in every thread; the main thread waits for them.
   sigset_t sigs;
@@ -179,7 +191,7 @@ int cmd_serve(int argc, char** argv) {
   server::Auth auth(db);
   server::jobs::JobService jobs(db, events);
 
-  std::unique_ptr<drivers::emulators::VirtualStation> vs;
+  std::unique_ptr<app::VirtualStations> virtual_stations;
   if (!f.count("--no-virtual-station")) {
     drivers::emulators::VirtualStationConfig vc;
     vc.speed = speed;
@@ -190,11 +202,14 @@ int cmd_serve(int argc, char** argv) {
     } catch (const std::invalid_argument& e) {
       throw UsageError(std::string("--virtual-terminal ") + (f.count("--virtual-terminal") ? f["--virtual-terminal"] : "(default)") + ": " + e.what());
     }
-    vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
-    vs->start();
-    jobs.add_station(server::jobs::virtual_station_entry(*vs));
-    spdlog::info("virtual station {}: turntable caltt-3 at {}, terminal gtimu-tcp at {}, {}× real time",
-                 vc.id, vs->turntable_endpoint(), vs->terminal_endpoint(), speed);
+    virtual_stations = std::make_unique<app::VirtualStations>(n_virtual, vc);
+    virtual_stations->start();
+    for (std::size_t i = 0; i < virtual_stations->size(); ++i) {
+      auto& vs = virtual_stations->at(i);
+      spdlog::info("virtual station {}: turntable caltt-3 at {}, terminal at {}, simulator gsim-1 at {}, {}× real time",
+                   vs.config().id, vs.turntable_endpoint(), vs.terminal_endpoint(), vs.simulator_endpoint(), speed);
+    }
+    for (auto& entry : virtual_stations->entries()) jobs.add_station(std::move(entry));
   }
 
   server::ServerConfig sc;
@@ -217,7 +232,7 @@ int cmd_serve(int argc, char** argv) {
   std::cout << "navcal: shutting down (signal " << sig << ")" << std::endl;
   srv.stop();
   jobs.shutdown();  // a running job is interrupted; its devices are left safe
-  if (vs) vs->stop();
+  if (virtual_stations) virtual_stations->stop();
   return 0;
 }
 

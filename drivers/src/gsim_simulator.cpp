@@ -1,4 +1,5 @@
 #include "navcal/drivers/gsim_simulator.hpp"
+#include "navcal/drivers/formats/json_text.hpp"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -299,11 +300,13 @@ struct GsimSimulator::Impl {
   }
 
   void on_line(std::string_view line, Batch& b) {
-    json j = json::parse(line, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) {
+    // A simulator's line is a few levels deep; a deeper or broken one is garbage.
+    auto parsed = formats::try_parse_json_text(line, {.max_depth = 16, .max_bytes = line.size()});
+    if (!parsed || !parsed->is_object()) {
       ++b.garbage;
       return;
     }
+    json j = std::move(*parsed);
     if (const auto ev = j.find("event"); ev != j.end() && ev->is_string()) {
       on_event(ev->get_ref<const std::string&>(), j, b);
       return;
@@ -475,9 +478,9 @@ SimStatus GsimSimulator::status() {
 }
 
 void GsimSimulator::load(const std::string& scenario_json_text, std::optional<core::GpsTimeNs> start) {
-  json sc = json::parse(scenario_json_text, nullptr, false);
-  if (sc.is_discarded() || !sc.is_object()) impl_->fail("LOAD not sent: the scenario is not a JSON object (S.json)");
-  json args{{"scenario", std::move(sc)}};
+  auto sc = formats::try_parse_json_text(scenario_json_text);
+  if (!sc || !sc->is_object()) impl_->fail("LOAD not sent: the scenario is not a JSON object (S.json)");
+  json args{{"scenario", std::move(*sc)}};
   if (start) args["start_ns"] = *start;
   impl_->request("LOAD", std::move(args));
 }

@@ -1,5 +1,5 @@
 add_executable(navcal_drivers_tests test_caltt3.cpp)
-target_link_libraries(navcal_drivers_tests PRIVATE navcal::drivers GTest::gtest_main)
+target_link_libraries(navcal_drivers_tests PRIVATE navcal::drivers navcal::emulators GTest::gtest_main)
 gtest_discover_tests(navcal_drivers_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 30)
 # Tests of the turntable side and of the terminal side.
 include(turntable_tests.cmake OPTIONAL)

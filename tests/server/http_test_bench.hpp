@@ -16,7 +16,7 @@
 #include "navcal/server/event_bus.hpp"
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/jobs/station.hpp"
-#include "navcal/server/jobs/virtual_station_entry.hpp"
+#include "navcal/app/stations.hpp"
 
 namespace navcal::httptest {
 
@@ -48,7 +48,7 @@ struct HttpBench {
     vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
     vs->start();
     service = std::make_unique<server::jobs::JobService>(db, events);
-    service->add_station(server::jobs::virtual_station_entry(*vs));
+    service->add_station(app::virtual_station_entry(*vs));
     auth = std::make_unique<server::Auth>(db);
   }
   ~HttpBench() {

@@ -7,6 +7,6 @@ add_executable(navcal_server_http_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_http_server.cpp)
 target_include_directories(navcal_server_http_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR})
 target_link_libraries(navcal_server_http_tests PRIVATE
-  navcal::server navcal::db navcal::drivers GTest::gtest_main
+  navcal::stations navcal::server navcal::db navcal::drivers GTest::gtest_main
   Boost::headers Threads::Threads PkgConfig::sodium)
 gtest_discover_tests(navcal_server_http_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 30)

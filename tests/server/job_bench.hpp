@@ -17,7 +17,7 @@
 #include "navcal/drivers/emulators/virtual_station.hpp"
 #include "navcal/server/event_bus.hpp"
 #include "navcal/server/jobs/job_service.hpp"
-#include "navcal/server/jobs/virtual_station_entry.hpp"
+#include "navcal/app/stations.hpp"
 
 namespace navcal::jobtest {
 
@@ -37,7 +37,7 @@ struct JobBench {
     vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
     vs->start();
     service = std::make_unique<server::jobs::JobService>(db, events);
-    service->add_station(server::jobs::virtual_station_entry(*vs));
+    service->add_station(app::virtual_station_entry(*vs));
   }
   ~JobBench() {
     service->shutdown();

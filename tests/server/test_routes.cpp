@@ -342,6 +342,47 @@ TEST_F(RoutesTest, CreateJobValidation) {
   EXPECT_EQ(job_count(), before) << "no refused request created a job";
 }
 
+// Regression: a body nested 100,000 deep (600 kB, under the body cap) overflowed the
+// stack in the recursive copy of the job request, and under an unknown key with an
+// Idempotency-Key in the canonical-body dump before any validation; a number beyond
+// a double gave 500. Each is now a 400 that says what was wrong, and no job is made.
+TEST_F(RoutesTest, HostileJsonIsRefusedNotACrash) {
+  const auto before = job_count();
+  const std::size_t deep = 100'000;
+  std::string nested_objects;
+  for (std::size_t i = 0; i < deep; ++i) nested_objects += R"({"a":)";
+  nested_objects += "1";
+  nested_objects.append(deep, '}');
+  auto j = expect_problem(
+      post_job(R"({"station":"virtual-1","items":["scale_factor"],"params":{"scale_factor":)" + nested_objects + "}}",
+               bearer()),
+      400);
+  EXPECT_NE(j["detail"].get<std::string>().find("nested more than 32 levels"), std::string::npos) << j;
+
+  Headers h = bearer();
+  h.emplace_back("Idempotency-Key", "deep-array");
+  const std::string nested_arrays = std::string(deep, '[') + std::string(deep, ']');
+  j = expect_problem(post_job(R"({"station":"virtual-1","items":["scale_factor"],"x":)" + nested_arrays + "}", h), 400);
+  EXPECT_NE(j["detail"].get<std::string>().find("nested"), std::string::npos) << j;
+
+  // Brackets inside strings are text, not nesting: this is an ordinary unknown key.
+  expect_problem(post_job(R"({"station":"virtual-1","items":["scale_factor"],"x":")" + std::string(1000, '[') + "\"}",
+                          bearer()),
+                 400, "/x");
+
+  const Headers ct = {{"Content-Type", "application/json"}};
+  j = expect_problem(call(request("POST", "/api/v1/auth/login", ct, R"({"username":"a","password":"b","n":1e400})")), 400);
+  EXPECT_NE(j["detail"].get<std::string>().find("beyond the range of a double"), std::string::npos) << j;
+  j = expect_problem(
+      post_job(R"({"station":"virtual-1","items":["scale_factor"],"params":{"scale_factor":{"rates_dps":[1e400]}}})",
+               bearer()),
+      400);
+  EXPECT_NE(j["detail"].get<std::string>().find("1e400"), std::string::npos) << j;
+  EXPECT_EQ(job_count(), before) << "no refused request created a job";
+  // The router still answers.
+  EXPECT_EQ(get("/api/v1/health").status, 200);
+}
+
 TEST_F(RoutesTest, CreateGetAndResults) {
   auto r = post_job(httptest::kSmallJob, bearer());
   ASSERT_EQ(r.status, 201) << r.body;

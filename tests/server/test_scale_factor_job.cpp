@@ -21,7 +21,7 @@
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/jobs/record_export.hpp"
 #include "navcal/server/jobs/station.hpp"
-#include "navcal/server/jobs/virtual_station_entry.hpp"
+#include "navcal/app/stations.hpp"
 
 namespace fs = std::filesystem;
 using namespace navcal;

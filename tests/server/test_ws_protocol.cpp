@@ -94,6 +94,9 @@ TEST(WsClientMessages, RefusalsKeepTopicsAndExplain) {
       {R"({"type":"subscribe","id":9,"topics":["jobs","weather"]})", "unknown topic \"weather\"", 9},
       {R"({"type":"subscribe","id":10,"topics":["jobs",4]})", "unknown topic 4", 10},
       {R"({"type":"subscribe","id":11,"topics":["Jobs"]})", "unknown topic", 11},
+      // Regression: a message nested deeper than a subscribe needs is refused before a tree is built.
+      {R"({"type":"subscribe","id":12,"topics":[[[[[[[[["jobs"]]]]]]]]]})", "nested more than 8 levels", nullptr},
+      {R"({"type":"subscribe","id":13,"n":1e400})", "beyond the range of a double", nullptr},
   };
   for (const auto& c : cases) {
     const auto r = ws::handle_client_message(c.text, before);

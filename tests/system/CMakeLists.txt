@@ -6,7 +6,7 @@ gtest_discover_tests(navcal_system_tests PROPERTIES LABELS system TIMEOUT 600 RU
 
 # The virtual station's devices through navcal's drivers, analysed by the binary.
 add_executable(navcal_station_system_tests test_station_devices.cpp)
-target_link_libraries(navcal_station_system_tests PRIVATE navcal::drivers navcal::core GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(navcal_station_system_tests PRIVATE navcal::emulators navcal::drivers navcal::core GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(navcal_station_system_tests PRIVATE NAVCAL_BIN="$<TARGET_FILE:navcal>")
 add_dependencies(navcal_station_system_tests navcal)
 gtest_discover_tests(navcal_station_system_tests PROPERTIES LABELS system TIMEOUT 900 RUN_SERIAL ON DISCOVERY_TIMEOUT 30)

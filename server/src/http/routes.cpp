@@ -14,6 +14,7 @@
 #include "navcal/api/json_mapping.hpp"
 #include "navcal/api/openapi.hpp"
 #include "navcal/api/problem.hpp"
+#include "navcal/drivers/formats/json_text.hpp"
 #include "navcal/server/api_error.hpp"
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/version.hpp"
@@ -24,6 +25,10 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
+
+// Request bodies: the body size is bounded by RouterConfig::max_body_bytes before
+// parsing; no route takes a document deeper than a few levels.
+constexpr drivers::formats::JsonTextLimits kRequestJsonLimits{.max_depth = 32, .max_bytes = SIZE_MAX};
 
 constexpr std::string_view kApiPrefix = "/api/v1";
 constexpr std::string_view kSessionCookie = "navcal_session";
@@ -106,22 +111,19 @@ std::string session_cookie_header(const HttpRequest& req, const std::string& val
 
 json user_json(const Principal& p) { return {{"username", p.name}, {"role", p.role}}; }
 
-/// Parses a JSON object body; the problem says where parsing stopped.
+/// Parses a JSON object body within the server's JSON limits (depth, size, numbers
+/// within a double); the problem says what was wrong and where parsing stopped.
 std::variant<json, HttpResponse> parse_object_body(const HttpRequest& req) {
   if (req.body.empty())
     return Router::problem(400, "Bad Request", "the request body is empty; send a JSON object");
   try {
-    json j = json::parse(req.body);
+    json j = drivers::formats::parse_json_text(req.body, kRequestJsonLimits);
     if (!j.is_object())
       return Router::problem(400, "Bad Request",
                              std::string("the request body must be a JSON object, got ") + j.type_name());
     return j;
-  } catch (const json::parse_error& e) {
-    // what(): "[json.exception.parse_error.101] parse error at line 1, column 18: syntax error …"
-    std::string_view msg = e.what();
-    if (const auto colon = msg.find(": "); colon != std::string_view::npos) msg.remove_prefix(colon + 2);
-    return Router::problem(400, "Bad Request",
-                           "malformed JSON at byte " + std::to_string(e.byte) + ": " + std::string(msg));
+  } catch (const drivers::formats::JsonTextError& e) {
+    return Router::problem(400, "Bad Request", e.what());
   }
 }
 

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "navcal/api/json_mapping.hpp"
+#include "navcal/drivers/formats/json_text.hpp"
 #include "navcal/server/version.hpp"
 
 namespace navcal::server::ws {
@@ -41,10 +42,15 @@ std::string hello_message(const Principal& who) {
 }
 
 ClientReply handle_client_message(std::string_view text, unsigned topics) {
-  const auto j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded())
-    return {result(nullptr, false, "malformed JSON; send {\"type\":\"subscribe\",\"id\":1,\"topics\":[\"jobs\"]}"),
+  nlohmann::json j;
+  try {
+    // A client message is a few keys deep; anything deeper is refused before a tree is built.
+    j = drivers::formats::parse_json_text(text, {.max_depth = 8, .max_bytes = text.size()});
+  } catch (const drivers::formats::JsonTextError& e) {
+    return {result(nullptr, false,
+                   std::string(e.what()) + "; send {\"type\":\"subscribe\",\"id\":1,\"topics\":[\"jobs\"]}"),
             topics};
+  }
   if (!j.is_object()) return {result(nullptr, false, "a message must be a JSON object with a \"type\""), topics};
   nlohmann::json id = nullptr;
   if (const auto it = j.find("id"); it != j.end()) {

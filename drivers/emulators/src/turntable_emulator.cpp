@@ -33,7 +33,7 @@
 #include "navcal/core/units.hpp"
 #include "navcal/drivers/caltt3.hpp"
 #include "navcal/drivers/turntable.hpp"
-#include "../turntable_kinematics.hpp"
+#include "turntable_kinematics.hpp"
 
 namespace navcal::drivers::emulators {
 namespace {

@@ -1,4 +1,5 @@
 #include "navcal/drivers/formats/scenario_json.hpp"
+#include "navcal/drivers/formats/json_text.hpp"
 
 #include <cmath>
 #include <initializer_list>
@@ -82,8 +83,8 @@ struct Reader {
 
 json parse(const std::string& text, const std::string& source) {
   try {
-    return json::parse(text);
-  } catch (const json::exception& e) {
+    return parse_json_text(text);
+  } catch (const JsonTextError& e) {
     throw ScenarioJsonError(source + ": not valid JSON (" + e.what() + ")");
   }
 }

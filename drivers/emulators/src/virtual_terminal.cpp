@@ -1,4 +1,5 @@
 #include "navcal/drivers/emulators/virtual_terminal.hpp"
+#include "navcal/drivers/formats/json_text.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -197,8 +198,8 @@ std::string upper_word(const json& j, const std::string& path) {
 VirtualTerminalConfig virtual_terminal_config_from_json(const std::string& json_text, VirtualTerminalConfig base) {
   json j;
   try {
-    j = json::parse(json_text);
-  } catch (const json::exception& e) {
+    j = formats::parse_json_text(json_text);
+  } catch (const formats::JsonTextError& e) {
     // parse_error for bad syntax, out_of_range for a number beyond a double (1e999).
     throw std::invalid_argument(std::string("virtual terminal config: not valid JSON (") + e.what() + ")");
   }

@@ -1,4 +1,5 @@
 #include "navcal/drivers/emulators/gsim_emulator.hpp"
+#include "navcal/drivers/formats/json_text.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -406,8 +407,8 @@ struct GsimEmulator::Impl {
     }
     json j;
     try {
-      j = json::parse(text);
-    } catch (const json::exception& e) {
+      j = formats::parse_json_text(text, {.max_depth = 16, .max_bytes = text.size()});
+    } catch (const formats::JsonTextError& e) {
       reply_error(s, json(), std::string("malformed JSON: ") + e.what());
       return;
     }

@@ -1,5 +1,7 @@
 #include "navcal/drivers/emulators/virtual_station.hpp"
 
+#include <algorithm>
+
 #include <chrono>
 
 namespace navcal::drivers::emulators {
@@ -17,7 +19,7 @@ VirtualStation::VirtualStation(VirtualStationConfig cfg) : cfg_(std::move(cfg)) 
   cfg_.terminal.latitude_rad = cfg_.latitude_rad;
   cfg_.terminal.height_m = cfg_.height_m;
   cfg_.terminal.longitude_rad = cfg_.longitude_rad;
-  clock_ = std::make_shared<VirtualClock>(cfg_.speed, gps_now_from_system_clock());
+  clock_ = std::make_shared<VirtualClock>(cfg_.speed, std::max(gps_now_from_system_clock(), cfg_.clock_not_before_ns));
   terminal_ = std::make_unique<VirtualTerminal>(cfg_.terminal);
   turntable_ = std::make_unique<TurntableEmulator>(cfg_.turntable, clock_);
   turntable_->on_motion([t = terminal_.get()](const PlateMotion& m) { t->on_plate_motion(m); });

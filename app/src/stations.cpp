@@ -1,8 +1,9 @@
-#include "navcal/server/jobs/virtual_station_entry.hpp"
+#include "navcal/app/stations.hpp"
 
 #include <cctype>
 #include <string>
 #include <tuple>
+#include <stdexcept>
 #include <utility>
 
 #include "navcal/core/units.hpp"
@@ -10,7 +11,9 @@
 #include "navcal/drivers/modbus_turntable.hpp"
 #include "navcal/drivers/tcp_terminal_link.hpp"
 
-namespace navcal::server::jobs {
+namespace navcal::app {
+
+using server::jobs::Station;
 
 namespace {
 
@@ -78,4 +81,30 @@ std::shared_ptr<Station> virtual_station_entry(drivers::emulators::VirtualStatio
   return st;
 }
 
-}  // namespace navcal::server::jobs
+VirtualStations::VirtualStations(int count, const drivers::emulators::VirtualStationConfig& base) {
+  if (count < 1 || count > 256) throw std::invalid_argument("the number of virtual stations must be within 1…256");
+  for (int i = 1; i <= count; ++i) {
+    auto c = base;
+    c.id = "virtual-" + std::to_string(i);
+    c.terminal.seed = base.terminal.seed + static_cast<std::uint64_t>(i - 1);
+    stations_.push_back(std::make_unique<drivers::emulators::VirtualStation>(c));
+  }
+}
+
+VirtualStations::~VirtualStations() { stop(); }
+
+void VirtualStations::start() {
+  for (auto& s : stations_) s->start();
+}
+
+void VirtualStations::stop() noexcept {
+  for (auto& s : stations_) s->stop();
+}
+
+std::vector<std::shared_ptr<Station>> VirtualStations::entries() {
+  std::vector<std::shared_ptr<Station>> out;
+  for (auto& s : stations_) out.push_back(virtual_station_entry(*s));
+  return out;
+}
+
+}  // namespace navcal::app

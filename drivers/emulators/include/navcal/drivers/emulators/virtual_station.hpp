@@ -29,6 +29,11 @@ struct VirtualStationConfig {
   TurntableEmulatorConfig turntable;   ///< host/port default to loopback, ephemeral
   VirtualTerminalConfig terminal;      ///< latitude/longitude/height are overwritten with the station's
   GsimEmulatorConfig simulator;        ///< host/ports default to loopback, ephemeral
+  /// The clock starts at GPS time now, or at this time tag if it is later: a
+  /// station restarted after running ahead of real time continues from the
+  /// last time tag it recorded, so a record never sees time go backwards (a
+  /// real terminal's GPS time never does).
+  core::GpsTimeNs clock_not_before_ns = 0;
 };
 
 /// Current GPS time from the system clock (UTC + 18 s leap seconds, as of 2017).
