@@ -34,10 +34,17 @@ function required(): { bin: string; webRoot: string } {
   return { bin, webRoot };
 }
 
-export async function startNavcal(logPath: string, startupTimeoutMs = 30_000): Promise<NavcalServer> {
+export interface StartOptions {
+  /** The virtual station's clock, × real time (200 by default; 1 is what hardware does). */
+  virtualSpeed?: number;
+  startupTimeoutMs?: number;
+}
+
+export async function startNavcal(logPath: string, opts: StartOptions = {}): Promise<NavcalServer> {
+  const startupTimeoutMs = opts.startupTimeoutMs ?? 30_000;
   const { bin, webRoot } = required();
   const dataDir = mkdtempSync(path.join(tmpdir(), 'navcal-e2e-'));
-  const args = ['serve', '--listen', '127.0.0.1:0', '--data-dir', dataDir, '--virtual-speed', '200', '--web-root', webRoot];
+  const args = ['serve', '--listen', '127.0.0.1:0', '--data-dir', dataDir, '--virtual-speed', String(opts.virtualSpeed ?? 200), '--web-root', webRoot];
   const log = createWriteStream(logPath);
   log.write(`$ ${bin} ${args.join(' ')}\n`);
 

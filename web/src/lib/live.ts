@@ -112,6 +112,7 @@ function start(): void {
 }
 
 function stop(): void {
+  sampleWindows.clear();
   stopSocket?.();
   stopSocket = null;
   socket = null;
@@ -170,11 +171,30 @@ function sampleJob(m: SampleMessage): number | null {
   return typeof m.job === 'number' ? m.job : null;
 }
 
+/** One store per job and span, so that a component re-deriving its store gets the same one back. */
+const sampleWindows = new Map<string, Readable<SampleWindow>>();
+
 /**
  * Samples of one job over the last `spanS` seconds of device time. Holds the
  * `samples` topic while subscribed.
+ *
+ * The same (jobId, spanS) always returns the same store. A page that derives
+ * the store from a prop (`$derived(sampleWindow(jobId))`) re-runs the derivation
+ * whenever the object the prop is read from changes, which for a live job is
+ * every progress event; a new store each time meant unsubscribing and
+ * resubscribing several times a second, each time with an empty window, so the
+ * plot never held more than a sample or two at 1× real time.
  */
 export function sampleWindow(jobId: number, spanS = 60): Readable<SampleWindow> {
+  const key = `${jobId}/${spanS}`;
+  const known = sampleWindows.get(key);
+  if (known) return known;
+  const store = makeSampleWindow(jobId, spanS);
+  sampleWindows.set(key, store);
+  return store;
+}
+
+function makeSampleWindow(jobId: number, spanS: number): Readable<SampleWindow> {
   return readable<SampleWindow>(emptyWindow(), (set) => {
     const s = socket;
     if (!s) return undefined;

@@ -105,7 +105,7 @@
     {#if ACTIVE_STATES.includes(job.state)}
       <section class="panel" aria-labelledby="live-heading">
         <header><h2 id="live-heading">Live samples</h2></header>
-        <LiveSampleChart jobId={job.id} />
+        <LiveSampleChart jobId={id} />
       </section>
     {/if}
 

@@ -42,7 +42,7 @@
   {#if $samples.count === 0}
     <p class="muted small waiting">Waiting for live samples from the station…</p>
   {/if}
-  <UPlotChart {options} {data} height={280} label="Live gyro output and table rate" />
+  <UPlotChart {options} {data} height={280} label="Live gyro output and table rate" testid="live-chart" />
 </div>
 
 <style>

@@ -16,6 +16,8 @@
   let width = $state(0);
   const hasWidth = $derived(width > 0);
   let chart: uPlot | null = null;
+  /** Points of the x series the chart holds now (what is drawn, for tests and readers). */
+  let plotted = $state(0);
 
   $effect(() => {
     const el = container;
@@ -34,6 +36,7 @@
     if (!el || !hasWidth) return;
     const c = new uPlot({ ...opts, width: untrack(() => width), height: untrack(() => height) }, untrack(() => data), el);
     chart = c;
+    plotted = c.data[0]?.length ?? 0;
     return () => {
       c.destroy();
       if (chart === c) chart = null;
@@ -48,11 +51,14 @@
 
   $effect(() => {
     const d = data;
-    untrack(() => chart)?.setData(d);
+    const c = untrack(() => chart);
+    if (!c) return;
+    c.setData(d);
+    plotted = c.data[0]?.length ?? 0;
   });
 </script>
 
-<figure class="chart" aria-label={label} data-testid={testid}>
+<figure class="chart" aria-label={label} data-testid={testid} data-plotted-points={plotted}>
   <div bind:this={container} class="canvas"></div>
 </figure>
 
