@@ -3,22 +3,10 @@
 // it unsubscribed and resubscribed the `samples` topic several times a second
 // (54 subscribe messages in 8 s) and each time started an empty window; the plot
 // never held more than two samples although ten a second arrived.
-import { test as base, expect, type WebSocket } from '@playwright/test';
-import { removeDataDir, startNavcal, type NavcalServer } from './navcal-server';
+import { expect, type WebSocket } from '@playwright/test';
+import { navcalTest } from './navcal-server';
 
-const test = base.extend<{ navcal: NavcalServer }>({
-  navcal: async ({}, use, testInfo) => {
-    const server = await startNavcal(testInfo.outputPath('navcal-server.log'), { virtualSpeed: 1 });
-    try {
-      await use(server);
-    } finally {
-      await server.stop();
-      await testInfo.attach('navcal-server.log', { path: server.logPath, contentType: 'text/plain' });
-      if (testInfo.status === testInfo.expectedStatus) removeDataDir(server.dataDir);
-      else console.log(`navcal data directory kept: ${server.dataDir}`);
-    }
-  },
-});
+const test = navcalTest({ virtualSpeed: 1 });
 
 interface Frames {
   subscribes: string[][];

@@ -1,5 +1,6 @@
 // Starts the real navcal server on a fresh data directory and the built web UI,
 // reads its URL and first-admin credentials from stdout, and stops it.
+import { test as base } from '@playwright/test';
 import { spawn, type ChildProcess } from 'node:child_process';
 import { createWriteStream, existsSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -108,4 +109,25 @@ export async function startNavcal(logPath: string, opts: StartOptions = {}): Pro
 
 export function removeDataDir(dir: string): void {
   rmSync(dir, { recursive: true, force: true });
+}
+
+/**
+ * The Playwright `test` with a `navcal` fixture: a fresh server per test, its
+ * log attached to the report, its data directory removed unless the test failed.
+ */
+export function navcalTest(opts: StartOptions = {}) {
+  return base.extend<{ navcal: NavcalServer }>({
+    navcal: async ({}, use, testInfo) => {
+      const server = await startNavcal(testInfo.outputPath('navcal-server.log'), opts);
+      try {
+        await use(server);
+      } finally {
+        await server.stop();
+        await testInfo.attach('navcal-server.log', { path: server.logPath, contentType: 'text/plain' });
+        // Keep the data (database, raw record) of a failed run for inspection.
+        if (testInfo.status === testInfo.expectedStatus) removeDataDir(server.dataDir);
+        else console.log(`navcal data directory kept: ${server.dataDir}`);
+      }
+    },
+  });
 }

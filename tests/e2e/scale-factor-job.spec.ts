@@ -1,26 +1,13 @@
 // A scale-factor calibration on the virtual station, driven through the UI:
 // sign in, start the job, watch it progress live, read the results.
-import { test as base, expect } from '@playwright/test';
+import { expect } from '@playwright/test';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { removeDataDir, startNavcal, type NavcalServer } from './navcal-server';
+import { navcalTest } from './navcal-server';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 
-const test = base.extend<{ navcal: NavcalServer }>({
-  navcal: async ({}, use, testInfo) => {
-    const server = await startNavcal(testInfo.outputPath('navcal-server.log'));
-    try {
-      await use(server);
-    } finally {
-      await server.stop();
-      await testInfo.attach('navcal-server.log', { path: server.logPath, contentType: 'text/plain' });
-      // Keep the data (database, raw record) of a failed run for inspection.
-      if (testInfo.status === testInfo.expectedStatus) removeDataDir(server.dataDir);
-      else console.log(`navcal data directory kept: ${server.dataDir}`);
-    }
-  },
-});
+const test = navcalTest();
 
 const FINISHED = ['done', 'in_review', 'approved', 'issued', 'failed', 'cancelled', 'interrupted'];
 
