@@ -284,6 +284,103 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
 
+  /jobs/{id}/steps:
+    get:
+      tags: [jobs]
+      operationId: getJobSteps
+      summary: The steps of the job's record, as tagged intervals of device time.
+      description: |
+        One entry per step a procedure recorded, in order. `run` counts the steps of
+        one item and kind (1, 2, …). Steps are written when they complete, so each
+        listed step is `done`.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The steps.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job_id, steps]
+                properties:
+                  job_id: {type: integer, format: int64}
+                  steps:
+                    type: array
+                    items: {$ref: '#/components/schemas/Step'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+  /jobs/{id}/streams:
+    get:
+      tags: [jobs]
+      operationId: getJobStreams
+      summary: The raw streams of the job's record, each with its sample count and SHA-256.
+      description: |
+        `sha256` covers the stream's blocks in the layout of `record_sha256` (the
+        hash every result carries as `record_hash`), restricted to that stream.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The streams.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job_id, record_sha256, streams]
+                properties:
+                  job_id: {type: integer, format: int64}
+                  record_sha256: {type: string}
+                  streams:
+                    type: array
+                    items:
+                      type: object
+                      required: [name, count, sha256]
+                      properties:
+                        name: {type: string, examples: [terminal.imu]}
+                        count: {type: integer, format: int64}
+                        sha256: {type: string}
+                        csv: {type: string, description: 'The file name under /streams/ to download it as CSV.'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+  /jobs/{id}/streams/{file}:
+    get:
+      tags: [jobs]
+      operationId: getJobStreamCsv
+      summary: One raw stream as CSV (`terminal.imu.csv`), optionally cut to a device-time window.
+      description: |
+        `terminal.imu.csv` is in the layout `navcal analyze imu` reads (as record.csv):
+        the samples inside the record's steps. 404 names the streams the job has.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+        - name: file
+          in: path
+          required: true
+          schema: {type: string, examples: [terminal.imu.csv]}
+        - name: from_ns
+          in: query
+          required: false
+          description: First device time tag included, ns since the GPS epoch.
+          schema: {type: integer, format: int64}
+        - name: to_ns
+          in: query
+          required: false
+          description: Last device time tag included, ns since the GPS epoch.
+          schema: {type: integer, format: int64}
+      responses:
+        '200':
+          description: The stream (CSV with a header row).
+          content:
+            text/csv:
+              schema: {type: string}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
   /jobs/{id}/cancel:
     post:
       tags: [jobs]
@@ -473,34 +570,77 @@ components:
     JobCreate:
       type: object
       description: |
-        A calibration job request. The server validates it (400 naming the `field`),
-        fills the specification's defaults, and returns the normalised request in
-        `Job.params`. Shortened parameters are allowed and printed as deviations.
-      required: [station]
-      additionalProperties: true
+        A calibration job request, exactly as this version accepts it. The server
+        validates it (400 naming the `field` as a JSON pointer; unknown fields are
+        refused), fills the specification's defaults, and returns the normalised
+        request in `Job.params`. This version runs the table items `scale_factor`,
+        `bias`, `misalignment` and `accel`; the other items are known and refused as
+        not yet runnable.
+      required: [station, items]
+      additionalProperties: false
       properties:
         station: {type: string, description: Station id (see GET /stations); 404 when unknown.}
-        kind:
-          type: string
-          description: Calibration kind; selects the items per SPEC §7.1.
-          enum: [first, subsequent, in_use]
         items:
           type: array
-          description: Items to run; defaults to the kind's items.
+          minItems: 1
+          description: Items to run, each once.
           items: {$ref: '#/components/schemas/CalibrationItem'}
-        terminal:
-          type: object
-          description: The terminal under calibration (name, model, serial, maker, …).
-          additionalProperties: true
-        customer:
-          type: object
-          description: The customer (name, address, …).
-          additionalProperties: true
         params:
           type: object
-          description: Per-item parameters (durations, repeats, rate list, outage times).
-          additionalProperties: true
-        priority: {type: integer, description: Higher runs first; FIFO within a priority.}
+          description: Per-item parameters, keyed by an item of `items`.
+          additionalProperties: false
+          properties:
+            scale_factor:
+              type: object
+              additionalProperties: false
+              properties:
+                rates_dps:
+                  type: array
+                  minItems: 2
+                  maxItems: 30
+                  description: Rate magnitudes in °/s, each run in both directions; 0.001 up to the table's limit.
+                  items: {type: number, exclusiveMinimum: 0}
+                  default: [5, 10, 20, 50, 100, 200]
+                orientations:
+                  type: array
+                  minItems: 1
+                  items: {type: string, enum: ['+x', '-x', '+y', '-y', '+z', '-z']}
+                  default: ['+x', '+y', '+z']
+                min_record_s: {type: number, minimum: 0.1, maximum: 36000, default: 10, description: At least this long, a whole number of turns.}
+                settle_s: {type: number, minimum: 0, maximum: 3600, default: 2}
+                accel_dps2: {type: number, minimum: 0.1, maximum: 1000, default: 50}
+            misalignment:
+              type: object
+              description: Used only when the job's scale factor does not cover every axis (its steps serve both otherwise).
+              additionalProperties: false
+              properties:
+                rates_dps: {type: array, minItems: 2, maxItems: 30, items: {type: number, exclusiveMinimum: 0}, default: [10, 50, 100]}
+                min_record_s: {type: number, minimum: 0.1, maximum: 36000, default: 10}
+                settle_s: {type: number, minimum: 0, maximum: 3600, default: 2}
+                accel_dps2: {type: number, minimum: 0.1, maximum: 1000, default: 50}
+            bias:
+              type: object
+              description: Four-position (§7.2.3), headings ψ₀, +90°, +180°, +270°.
+              additionalProperties: false
+              properties:
+                orientation: {type: string, enum: ['+x', '-x', '+y', '-y', '+z', '-z'], default: '+z'}
+                first_heading_deg: {type: number, minimum: 0, maximum: 360, default: 0}
+                dwell_s: {type: number, minimum: 1, maximum: 36000, default: 300, description: Per position; under 300 s is a stated deviation.}
+                settle_s: {type: number, minimum: 0, maximum: 3600, default: 10}
+            accel:
+              type: object
+              description: Six positions (±X, ±Y, ±Z up); the six-position formulas and the 12-parameter fit.
+              additionalProperties: false
+              properties:
+                heading_deg: {type: number, minimum: 0, maximum: 360, default: 0}
+                dwell_s: {type: number, minimum: 1, maximum: 36000, default: 300}
+                settle_s: {type: number, minimum: 0, maximum: 3600, default: 10}
+        priority:
+          type: integer
+          minimum: 0
+          maximum: 9
+          default: 0
+          description: Higher runs first on its station; first come first served within a priority.
 
     Job:
       type: object
@@ -523,6 +663,26 @@ components:
         created_at: {type: string, format: date-time, description: ISO-8601 UTC.}
         started_at: {type: [string, 'null'], format: date-time}
         finished_at: {type: [string, 'null'], format: date-time}
+        priority: {type: integer, minimum: 0, maximum: 9}
+        deviations:
+          type: array
+          description: What the request shortens or leaves out against the specification, in words.
+          items: {type: string}
+
+    Step:
+      type: object
+      required: [seq, item, run, kind, t_start_ns, t_end_ns, state]
+      properties:
+        seq: {type: integer}
+        item: {$ref: '#/components/schemas/CalibrationItem'}
+        run: {type: integer, minimum: 1}
+        kind: {type: string, enum: [rate, four_position, six_position, static]}
+        orientation: {type: string, description: 'Body axis up, "+x" … "-z".'}
+        heading_deg: {type: number, description: Table azimuth, clockwise seen from above.}
+        rate_dps: {type: number, description: Table rate about up, right-handed.}
+        t_start_ns: {type: integer, format: int64, description: First sample's device time tag, ns since the GPS epoch.}
+        t_end_ns: {type: integer, format: int64}
+        state: {type: string, enum: [done]}
 
     JobPage:
       type: object

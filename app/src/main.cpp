@@ -18,6 +18,7 @@
 #include "navcal/app/stations.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/db/database.hpp"
+#include "navcal/db/repositories.hpp"
 #include "navcal/drivers/emulators/virtual_station.hpp"
 #include "navcal/drivers/formats/scenario_json.hpp"
 #include "navcal/server/auth.hpp"
@@ -196,6 +197,9 @@ int cmd_serve(int argc, char** argv) {
     drivers::emulators::VirtualStationConfig vc;
     vc.speed = speed;
     vc.latitude_rad = core::deg_to_rad(lat_deg);
+    // A virtual clock that ran ahead of real time before a restart goes on from
+    // where the record stopped, so no job's record sees time go backwards.
+    vc.clock_not_before_ns = db::SampleStore(db).latest_time_ns() + 1'000'000'000;
     const std::string model = f.count("--virtual-terminal") ? read_file(f["--virtual-terminal"]) : kDefaultVirtualTerminal;
     try {
       vc.terminal = drivers::emulators::virtual_terminal_config_from_json(model);

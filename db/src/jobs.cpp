@@ -11,7 +11,8 @@ namespace navcal::db {
 namespace {
 
 constexpr std::string_view kJobColumns =
-    "id, station, state, progress, message, request_json, created_by, created_at_ms, started_at_ms, finished_at_ms";
+    "id, station, state, progress, message, request_json, created_by, created_at_ms, started_at_ms, finished_at_ms,"
+    " priority";
 
 JobRow read_job(const Statement& st) {
   JobRow j;
@@ -25,6 +26,7 @@ JobRow read_job(const Statement& st) {
   j.created_at_ms = st.col_int(7);
   j.started_at_ms = st.col_int(8);
   j.finished_at_ms = st.col_int(9);
+  j.priority = static_cast<int>(st.col_int(10));
   return j;
 }
 
@@ -47,13 +49,13 @@ constexpr std::string_view kFinishedStates = "('done', 'failed', 'cancelled', 'i
 // ---- jobs ---------------------------------------------------------------------
 
 std::int64_t JobRepository::create(const std::string& station, const std::string& request_json,
-                                   const std::string& created_by) {
+                                   const std::string& created_by, int priority) {
   if (station.empty()) throw DbError("cannot create a job without a station");
   return detail::with_purpose("creating a job for station '" + station + "'", [&] {
     auto st = db_->prepare(
-        "INSERT INTO jobs (station, state, progress, message, request_json, created_by, created_at_ms)"
-        " VALUES (?, 'queued', 0, '', ?, ?, ?)");
-    st.bind(1, station).bind(2, request_json).bind(3, created_by).bind(4, detail::now_ms()).run();
+        "INSERT INTO jobs (station, state, progress, message, request_json, created_by, created_at_ms, priority)"
+        " VALUES (?, 'queued', 0, '', ?, ?, ?, ?)");
+    st.bind(1, station).bind(2, request_json).bind(3, created_by).bind(4, detail::now_ms()).bind(5, priority).run();
     return db_->last_insert_id();  // still under the Statement's lock
   });
 }
@@ -82,11 +84,57 @@ std::optional<JobRow> JobRepository::next_queued(const std::string& station) con
   return detail::with_purpose("finding the next queued job of station '" + station + "'",
                               [&]() -> std::optional<JobRow> {
                                 auto st = db_->prepare(
-                                    select_jobs("WHERE station = ? AND state = 'queued' ORDER BY id LIMIT 1"));
+                                    select_jobs("WHERE station = ? AND state = 'queued'"
+                                                " ORDER BY priority DESC, id LIMIT 1"));
                                 st.bind(1, station);
                                 if (!st.step()) return std::nullopt;
                                 return read_job(st);
                               });
+}
+
+std::optional<JobRow> JobRepository::claim_next(const std::string& station, const std::string& message) {
+  return detail::with_purpose("starting the next queued job of station '" + station + "'",
+                              [&]() -> std::optional<JobRow> {
+                                auto st = db_->prepare(
+                                    "UPDATE jobs SET state = 'running', message = ?2,"
+                                    " started_at_ms = CASE WHEN started_at_ms = 0 THEN ?3 ELSE started_at_ms END,"
+                                    " finished_at_ms = 0"
+                                    " WHERE id = (SELECT id FROM jobs WHERE station = ?1 AND state = 'queued'"
+                                    "             ORDER BY priority DESC, id LIMIT 1) AND state = 'queued'"
+                                    " RETURNING " + std::string(kJobColumns));
+                                st.bind(1, station).bind(2, message).bind(3, detail::now_ms());
+                                if (!st.step()) return std::nullopt;
+                                JobRow j = read_job(st);
+                                while (st.step()) {
+                                }
+                                return j;
+                              });
+}
+
+bool JobRepository::transition(std::int64_t id, const std::string& from, const std::string& to,
+                               const std::string& message) {
+  if (from.empty() || to.empty()) throw DbError("a job transition needs both states");
+  const std::string sql =
+      "UPDATE jobs SET state = ?3, message = ?4,"
+      " started_at_ms = CASE WHEN ?3 = 'running' AND started_at_ms = 0 THEN ?5 ELSE started_at_ms END,"
+      " finished_at_ms = CASE WHEN ?3 IN " + std::string(kFinishedStates) + " THEN ?5"
+      "   WHEN ?3 IN ('running', 'queued') THEN 0 ELSE finished_at_ms END"
+      " WHERE id = ?1 AND state = ?2 RETURNING id";
+  const auto ids = detail::with_purpose("moving job " + std::to_string(id) + " from '" + from + "' to '" + to + "'", [&] {
+    auto st = db_->prepare(sql);
+    st.bind(1, id).bind(2, from).bind(3, to).bind(4, message).bind(5, detail::now_ms());
+    return returned_ids(st);
+  });
+  return !ids.empty();
+}
+
+int JobRepository::queued_count(const std::string& station) const {
+  return detail::with_purpose("counting the queue of station '" + station + "'", [&] {
+    auto st = db_->prepare("SELECT count(*) FROM jobs WHERE station = ? AND state = 'queued'");
+    st.bind(1, station);
+    st.step();
+    return static_cast<int>(st.col_int(0));
+  });
 }
 
 void JobRepository::set_state(std::int64_t id, const std::string& state, const std::string& message) {
@@ -127,7 +175,7 @@ std::vector<std::int64_t> JobRepository::mark_running_interrupted() {
   auto ids = detail::with_purpose("marking jobs left running as interrupted", [&] {
     auto st = db_->prepare(
         "UPDATE jobs SET state = 'interrupted', finished_at_ms = ?1, message = ?2"
-        " WHERE state = 'running' RETURNING id");
+        " WHERE state IN ('running', 'awaiting_operator', 'analysing') RETURNING id");
     st.bind(1, detail::now_ms())
         .bind(2, "interrupted: navcal stopped while the job was running; its data so far is kept — resume or close it");
     return returned_ids(st);

@@ -4,6 +4,8 @@
 #include <bit>
 #include <limits>
 
+#include <optional>
+
 #include "detail.hpp"
 #include "navcal/db/repositories.hpp"
 
@@ -146,6 +148,39 @@ std::string SampleStore::record_hash(std::int64_t job_id) const {
     }
     const auto digest = h.finish();
     return detail::to_hex(digest);
+  });
+}
+
+core::GpsTimeNs SampleStore::latest_time_ns() const {
+  return detail::with_purpose("reading the latest time tag of the record store", [&] {
+    auto st = db_->prepare("SELECT COALESCE(MAX(t_max_ns), 0) FROM imu_blocks");
+    st.step();
+    return static_cast<core::GpsTimeNs>(st.col_int(0));
+  });
+}
+
+std::vector<SampleStore::StreamSummary> SampleStore::streams(std::int64_t job_id) const {
+  return detail::with_purpose("listing the streams of job " + std::to_string(job_id), [&] {
+    std::vector<StreamSummary> out;
+    auto st = db_->prepare("SELECT stream, seq, n, payload FROM imu_blocks WHERE job_id = ? ORDER BY stream, seq");
+    st.bind(1, job_id);
+    std::optional<detail::Sha256> h;
+    auto close = [&] {
+      if (h) out.back().sha256 = detail::to_hex(h->finish());
+    };
+    while (st.step()) {
+      const std::string name = st.col_text(0);
+      if (out.empty() || out.back().name != name) {
+        close();
+        out.push_back({name, 0, ""});
+        h.emplace();
+      }
+      const auto payload = st.col_blob_view(3);
+      h->string(name).i64_le(st.col_int(1)).u64_le(payload.size()).bytes(payload.data(), payload.size());
+      out.back().count += st.col_int(2);
+    }
+    close();
+    return out;
   });
 }
 

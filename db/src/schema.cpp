@@ -140,8 +140,16 @@ CREATE TRIGGER audit_log_append_only_delete BEFORE DELETE ON audit_log
 BEGIN SELECT RAISE(ABORT, 'audit_log is append-only: an entry is never deleted'); END;
 )sql";
 
+// v2. A job's priority (higher first, then first come first served) and the
+// queue index that picks by it.
+constexpr std::string_view kV2 = R"sql(
+ALTER TABLE jobs ADD COLUMN priority INTEGER NOT NULL DEFAULT 0;
+CREATE INDEX jobs_queue ON jobs (station, state, priority DESC, id);
+)sql";
+
 constexpr std::array kMigrations = {
     Migration{1, "jobs, steps, IMU record store, results, users/tokens/sessions, settings, audit log", kV1},
+    Migration{2, "job priority and the per-station queue index", kV2},
 };
 
 }  // namespace

@@ -18,7 +18,7 @@ TEST_F(DatabaseTest, FileDatabaseRunsInWalModeWithSynchronousFull) {
 
 TEST_F(DatabaseTest, NewFileIsAtTheLatestSchemaVersion) {
   EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
-  EXPECT_EQ(db->schema_version(), 1);
+  EXPECT_EQ(db->schema_version(), 2);
   for (const char* table : {"jobs", "job_steps", "imu_blocks", "results", "users", "tokens", "sessions", "settings",
                             "audit_log", "schema_migrations"}) {
     auto st = db->prepare("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = ?");
@@ -32,12 +32,35 @@ TEST_F(DatabaseTest, ReopeningAnExistingFileAppliesNothing) {
   const auto applied_at = scalar(*db, "SELECT applied_at_ms FROM schema_migrations WHERE version = 1");
   const auto id = JobRepository(db).create("st1", "{}", "alice");
   reopen();
-  EXPECT_EQ(db->schema_version(), 1);
-  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 1);
+  EXPECT_EQ(db->schema_version(), 2);
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 2);
   EXPECT_EQ(scalar(*db, "SELECT applied_at_ms FROM schema_migrations WHERE version = 1"), applied_at);
   ASSERT_TRUE(JobRepository(db).get(id).has_value()) << "data survives reopen";
   reopen();
-  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 1);
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 2);
+}
+
+// A database of the previous version (v1: jobs without a priority) opened by this
+// one: v2 is applied once, every job is kept, and it runs at priority 0.
+TEST_F(DatabaseTest, VersionOneFileIsMigratedKeepingItsJobs) {
+  JobRepository jobs(db);
+  const auto a = jobs.create("st1", R"({"items":["scale_factor"]})", "alice");
+  jobs.set_state(a, "done", "14 results");
+  const auto b = jobs.create("st1", "{}", "bob");
+  // Take the file back to v1 as the previous release wrote it.
+  db->exec("DROP INDEX jobs_queue");
+  db->exec("ALTER TABLE jobs DROP COLUMN priority");
+  db->exec("DELETE FROM schema_migrations WHERE version = 2");
+  reopen();
+  EXPECT_EQ(db->schema_version(), 2);
+  JobRepository after(db);
+  ASSERT_TRUE(after.get(a).has_value());
+  EXPECT_EQ(after.get(a)->state, "done");
+  EXPECT_EQ(after.get(a)->message, "14 results");
+  EXPECT_EQ(after.get(a)->priority, 0);
+  EXPECT_EQ(after.next_queued("st1")->id, b);
+  const auto c = after.create("st1", "{}", "carol", 5);
+  EXPECT_EQ(after.next_queued("st1")->id, c) << "the migrated queue orders by priority";
 }
 
 TEST_F(DatabaseTest, FileFromANewerSchemaIsRefused) {

@@ -1,4 +1,5 @@
 // Jobs and procedure steps.
+#include <algorithm>
 #include <chrono>
 #include <thread>
 
@@ -118,6 +119,76 @@ TEST_F(JobsTest, NextQueuedIsOldestFirstPerStation) {
   EXPECT_EQ(jobs.next_queued("st1")->id, c);
   jobs.set_state(c, "cancelled", "");
   EXPECT_FALSE(jobs.next_queued("st1").has_value());
+}
+
+// The queue: higher priority first, then first come first served, per station.
+TEST_F(JobsTest, QueueOrdersByPriorityThenArrival) {
+  const auto a = jobs.create("st1", "{}", "a");
+  const auto b = jobs.create("st1", "{}", "b", 3);
+  const auto c = jobs.create("st1", "{}", "c", 3);
+  const auto d = jobs.create("st2", "{}", "d", 9);
+  EXPECT_EQ(jobs.queued_count("st1"), 3);
+  std::vector<std::int64_t> order;
+  while (auto j = jobs.claim_next("st1", "started")) {
+    EXPECT_EQ(j->state, "running");
+    EXPECT_EQ(j->message, "started");
+    EXPECT_GT(j->started_at_ms, 0);
+    order.push_back(j->id);
+  }
+  EXPECT_EQ(order, (std::vector<std::int64_t>{b, c, a}));
+  EXPECT_EQ(jobs.queued_count("st1"), 0);
+  EXPECT_EQ(jobs.get(d)->state, "queued") << "another station's queue is its own";
+}
+
+// Compare-and-set: a state is left once. A cancel that lost the race to the
+// runner finds the job running; a job cancelled first is never claimed.
+TEST_F(JobsTest, TransitionsAreCompareAndSet) {
+  const auto a = jobs.create("st1", "{}", "a");
+  EXPECT_TRUE(jobs.transition(a, "queued", "cancelled", "cancelled by a"));
+  EXPECT_FALSE(jobs.transition(a, "queued", "cancelled", "again")) << "the state was left already";
+  EXPECT_FALSE(jobs.claim_next("st1", "started").has_value()) << "a cancelled job can never start";
+  EXPECT_EQ(jobs.get(a)->message, "cancelled by a");
+  EXPECT_GT(jobs.get(a)->finished_at_ms, 0);
+
+  const auto b = jobs.create("st1", "{}", "b");
+  ASSERT_EQ(jobs.claim_next("st1", "started")->id, b);
+  EXPECT_FALSE(jobs.transition(b, "queued", "cancelled", "too late")) << "the runner took it first";
+  EXPECT_EQ(jobs.get(b)->state, "running");
+  EXPECT_TRUE(jobs.transition(b, "running", "done", "finished"));
+  EXPECT_FALSE(jobs.transition(b + 100, "queued", "running", "")) << "no such job";
+  EXPECT_THROW(jobs.transition(b, "", "done", ""), DbError);
+}
+
+// Many cancels racing one runner over a queue: each job either ran or was
+// cancelled, never both, and no cancelled job was claimed.
+TEST_F(JobsTest, CancelRacingTheRunnerNeverStartsACancelledJob) {
+  constexpr int kJobs = 200;
+  std::vector<std::int64_t> ids;
+  for (int i = 0; i < kJobs; ++i) ids.push_back(jobs.create("st1", "{}", "a"));
+  std::vector<std::int64_t> claimed, cancelled;
+  std::thread runner([&] {
+    JobRepository r(db);
+    for (int idle = 0; idle < 50;) {
+      if (auto j = r.claim_next("st1", "started")) {
+        claimed.push_back(j->id);
+        r.transition(j->id, "running", "done", "");
+      } else {
+        ++idle;
+        std::this_thread::yield();
+      }
+    }
+  });
+  JobRepository canceller(db);
+  for (auto id : ids)
+    if (canceller.transition(id, "queued", "cancelled", "")) cancelled.push_back(id);
+  runner.join();
+  EXPECT_EQ(claimed.size() + cancelled.size(), static_cast<std::size_t>(kJobs));
+  for (auto id : cancelled) {
+    EXPECT_EQ(std::count(claimed.begin(), claimed.end(), id), 0) << "job " << id << " was cancelled and started";
+    EXPECT_EQ(jobs.get(id)->state, "cancelled");
+    EXPECT_EQ(jobs.get(id)->started_at_ms, 0);
+  }
+  for (auto id : claimed) EXPECT_EQ(jobs.get(id)->state, "done");
 }
 
 TEST_F(JobsTest, MarkRunningInterruptedAtStartUp) {

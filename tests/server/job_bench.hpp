@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "navcal/core/imu_error_model.hpp"
+#include "navcal/core/imu_synthesis.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/db/database.hpp"
 #include "navcal/drivers/emulators/virtual_station.hpp"
@@ -23,7 +24,7 @@ namespace navcal::jobtest {
 
 struct JobBench {
   /// `speed`: virtual seconds per real second; `gyro`: the virtual terminal's truth.
-  JobBench(double speed, core::GyroErrorModel gyro, double latitude_deg = 39.9) {
+  JobBench(double speed, core::GyroErrorModel gyro, double latitude_deg = 39.9, core::AccelErrorModel accel = {}) {
     dir = std::filesystem::temp_directory_path() /
           ("navcal-jobtest-" + std::to_string(::getpid()) + "-" +
            std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
@@ -33,6 +34,7 @@ struct JobBench {
     vc.speed = speed;
     vc.latitude_rad = core::deg_to_rad(latitude_deg);
     vc.terminal.imu.gyro = gyro;
+    vc.terminal.imu.accel = accel;
     vc.terminal.seed = 7;
     vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
     vs->start();
@@ -54,7 +56,7 @@ struct JobBench {
     for (;;) {
       nlohmann::json j = service->get(id);
       const std::string s = j["state"];
-      if (s != "queued" && s != "running") return j;
+      if (s != "queued" && s != "running" && s != "analysing") return j;
       if (std::chrono::steady_clock::now() > deadline) return j;
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }

@@ -83,3 +83,29 @@ TEST(JobRequest, TurnsForWholeTurns) {
   EXPECT_EQ(turns_for(200, 10), 6);   // 1.8 s per turn → 10.8 s
   EXPECT_EQ(turns_for(-200, 10), 6);
 }
+
+// Item ids are an enum at the engine; the wire ids round-trip and unknown ones are refused.
+TEST(JobRequest, ItemIdsRoundTrip) {
+  for (auto item : known_items()) EXPECT_EQ(item_from(to_string(item)), item);
+  EXPECT_EQ(known_items().size(), 10u);
+  EXPECT_EQ(to_string(Item::OutageHold), "outage_hold");
+  EXPECT_FALSE(item_from("Scale_Factor"));
+  EXPECT_FALSE(item_from(""));
+}
+
+// Priority: 0…9, default 0, stored in the normalised request.
+TEST(JobRequest, PriorityIsAWholeNumberZeroToNine) {
+  const json base = {{"station", "s"}, {"items", {"scale_factor"}}};
+  EXPECT_EQ(parse_job_request(base, {}).priority, 0);
+  json p = base;
+  p["priority"] = 7;
+  const auto r = parse_job_request(p, {});
+  EXPECT_EQ(r.priority, 7);
+  EXPECT_EQ(r.to_json()["priority"], 7);
+  EXPECT_TRUE(r.has(Item::ScaleFactor));
+  EXPECT_FALSE(r.has(Item::Bias));
+  for (const json bad : {json(10), json(-1), json(2.5), json("high"), json(nullptr)}) {
+    p["priority"] = bad;
+    EXPECT_EQ(refused_field(p), "/priority") << bad;
+  }
+}

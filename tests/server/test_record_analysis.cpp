@@ -7,6 +7,7 @@
 #include "job_bench.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <thread>
@@ -20,6 +21,9 @@
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/jobs/station.hpp"
 #include "navcal/app/stations.hpp"
+#include "navcal/db/repositories.hpp"
+#include "navcal/server/jobs/analysis.hpp"
+#include "navcal/server/jobs/job_request.hpp"
 
 namespace fs = std::filesystem;
 using namespace navcal;
@@ -77,4 +81,49 @@ TEST(RecordAnalysis, ExportedRecordReproducesJobScaleFactor) {
   // Rate steps only: no bias, no accelerometer result, and the notes say why.
   EXPECT_FALSE(a.gyro_bias.has_value());
   EXPECT_FALSE(a.accel_six_position.has_value());
+}
+
+// One estimator: the job's results come from its stored record, and re-analysing
+// the stored job — in the engine, or `navcal analyze imu`'s path on the exported
+// CSV — gives them again to the last bit (values, U, k and budgets).
+TEST(RecordAnalysis, ReanalysingAStoredJobReproducesItsResultsExactly) {
+  jobtest::JobBench b(200.0, truth_model());
+  json job = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["scale_factor"],
+      "params": {"scale_factor": {"rates_dps": [10, 50, 200], "orientations": ["+z", "-z"], "min_record_s": 5, "settle_s": 1}}})"),
+                               "tester");
+  const std::int64_t id = job["id"];
+  ASSERT_EQ(b.wait_finished(id, std::chrono::seconds(240))["state"], "done");
+  const std::vector<db::ResultRow> stored = db::ResultRepository(b.db).for_job(id);
+  ASSERT_EQ(stored.size(), 4u) << "K, K_error_ppm, nonlinearity, asymmetry of z (both ±z mountings in one fit)";
+  for (const auto& r : stored) {
+    EXPECT_EQ(r.estimator_version, core::TurntableAnalysis::kVersion);
+    EXPECT_EQ(r.record_hash, db::SampleStore(b.db).record_hash(id));
+  }
+
+  const auto row = db::JobRepository(b.db).get(id);
+  const server::jobs::JobRequest req = server::jobs::stored_job_request(row->request_json, {});
+  const auto station = app::virtual_station_entry(*b.vs);
+  const auto again = server::jobs::analyse_job(b.db, id, req, *station);
+
+  const std::string csv = b.service->record_csv(id);
+  const auto offline = server::jobs::turntable_results(
+      core::analyze_turntable(drivers::formats::parse_turntable_record(csv, "record.csv"), server::jobs::site_of(*station),
+                              server::jobs::turntable_options_of(*station)),
+      req);
+  for (const auto* other : {&again, &offline}) {
+    ASSERT_EQ(other->size(), stored.size());
+    for (std::size_t i = 0; i < stored.size(); ++i) {
+      const auto& s = stored[i];
+      const auto& o = (*other)[i];
+      EXPECT_EQ(o.item, s.item);
+      EXPECT_EQ(o.axis, s.axis);
+      EXPECT_EQ(o.quantity, s.quantity);
+      EXPECT_EQ(o.value, s.value) << s.quantity << ": bit-identical";
+      if (std::isnan(s.U)) EXPECT_TRUE(std::isnan(o.U));
+      else EXPECT_EQ(o.U, s.U) << s.quantity;
+      EXPECT_EQ(o.k, s.k) << s.quantity;
+      EXPECT_EQ(o.budget_json, s.budget_json) << s.quantity;
+      EXPECT_EQ(o.params_json, s.params_json);
+    }
+  }
 }

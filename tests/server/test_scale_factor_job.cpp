@@ -66,7 +66,7 @@ TEST(ScaleFactorJob, AgreesWithVirtualTruthWithinU) {
   const auto hash = store.record_hash(id);
   for (const auto& r : res) {
     EXPECT_EQ(r["record_hash"], hash);
-    EXPECT_EQ(r["estimator_version"], "scale_factor/1");
+    EXPECT_EQ(r["estimator_version"], "turntable_analysis/1") << "the results come from the record, as analyze imu computes them";
     if (r["quantity"] != "K_error_ppm") continue;
     const int axis = r["axis"] == "x" ? 0 : r["axis"] == "y" ? 1 : 2;
     const double v = r["value"], U = r["U"];

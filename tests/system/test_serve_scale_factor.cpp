@@ -13,6 +13,11 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
+#include <memory>
+#include <set>
+#include <utility>
+#include <vector>
 #include <nlohmann/json.hpp>
 #include <mutex>
 #include <regex>
@@ -69,7 +74,8 @@ std::string run_capture(const std::string& cmd) {
 
 class Server {
  public:
-  explicit Server(const fs::path& data_dir) {
+  /// `first_start`: a fresh data directory, where navcal prints the first admin's password.
+  explicit Server(const fs::path& data_dir, std::vector<std::string> extra = {}, bool first_start = true) {
     int fds[2];
     if (pipe(fds) != 0) throw std::runtime_error("pipe");
     posix_spawn_file_actions_t fa;
@@ -79,6 +85,7 @@ class Server {
     posix_spawn_file_actions_addclose(&fa, fds[0]);
     std::vector<std::string> args = {NAVCAL_BIN, "serve", "--listen", "127.0.0.1:0", "--data-dir", data_dir.string(),
                                       "--virtual-speed", "200"};
+    args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -94,7 +101,7 @@ class Server {
       std::cmatch m;
       if (std::regex_search(line, m, listening)) port_ = std::stoi(m[1]);
       if (std::regex_search(line, m, admin)) admin_password_ = m[2];
-      if (port_ && !admin_password_.empty()) break;
+      if (port_ && (!first_start || !admin_password_.empty())) break;
     }
     if (!port_) throw std::runtime_error("navcal serve did not report its port");
     // Keep draining its output (a full pipe would block the server) for diagnostics.
@@ -130,6 +137,11 @@ class Server {
     std::lock_guard lk(m_);
     return (pid_ > 0 ? std::string("navcal serve is running") : "navcal serve exited with " + std::to_string(exit_code_)) +
            "; its output:\n" + output_;
+  }
+  /// SIGKILL: no shutdown path runs, as at a crash or a power cut.
+  void kill9() {
+    if (pid_ > 0) kill(pid_, SIGKILL);
+    reap(0);
   }
   int port() const { return port_; }
   const std::string& admin_password() const { return admin_password_; }
@@ -218,7 +230,8 @@ TEST(ServeSystem, ScaleFactorJobOverHttp) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     job = call(http::verb::get, "/api/v1/jobs/" + std::to_string(id), token).j();
     max_progress = std::max(max_progress, job["progress"].get<double>());
-  } while ((job["state"] == "queued" || job["state"] == "running") && std::chrono::steady_clock::now() < deadline);
+  } while ((job["state"] == "queued" || job["state"] == "running" || job["state"] == "analysing") &&
+           std::chrono::steady_clock::now() < deadline);
   ASSERT_EQ(job["state"], "done") << job.dump(2);
   EXPECT_DOUBLE_EQ(max_progress, 1.0);
 
@@ -239,5 +252,199 @@ TEST(ServeSystem, ScaleFactorJobOverHttp) {
   EXPECT_EQ(quantities, (std::set<std::string>{"K", "K_error_ppm", "nonlinearity_ppm", "asymmetry_ppm"}));
 
   EXPECT_EQ(srv.stop(), 0);
+  fs::remove_all(dir);
+}
+
+namespace {
+json wait_done(const std::function<Reply(http::verb, const std::string&)>& get, std::int64_t id,
+               std::chrono::seconds limit) {
+  json job;
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  do {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    job = get(http::verb::get, "/api/v1/jobs/" + std::to_string(id)).j();
+  } while ((job["state"] == "queued" || job["state"] == "running" || job["state"] == "analysing") &&
+           std::chrono::steady_clock::now() < deadline);
+  return job;
+}
+}  // namespace
+
+// Several stations, each with its own queue: `--virtual-stations 2` runs two
+// independent virtual stations whose jobs run at the same time; within one
+// station a higher priority goes first, a cancelled queued job never starts, and
+// each creation and cancel is audited once.
+TEST(ServeSystem, TwoVirtualStationsQueuesAndPriorities) {
+  const fs::path dir = fs::temp_directory_path() / ("navcal-system-stations-" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  const std::string token_out = run_capture(std::string(NAVCAL_BIN) + " token create --data-dir " + dir.string() + " --role operator");
+  const std::string token = token_out.substr(0, token_out.find_first_of("\r\n"));
+  Server srv(dir, {"--virtual-stations", "2"});
+  const auto call = [&](http::verb verb, const std::string& target, const std::string& body = "") {
+    try {
+      return request(srv.port(), verb, target, token, body);
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << target << ": " << e.what() << "\n" << srv.diagnostics();
+      throw;
+    }
+  };
+  const auto get = [&](http::verb v, const std::string& t) { return call(v, t); };
+
+  const json stations = call(http::verb::get, "/api/v1/stations").j()["stations"];
+  ASSERT_EQ(stations.size(), 2u) << stations.dump(2);
+  EXPECT_EQ(stations[0]["id"], "virtual-1");
+  EXPECT_EQ(stations[1]["id"], "virtual-2");
+  EXPECT_NE(stations[0]["devices"][0]["endpoint"], stations[1]["devices"][0]["endpoint"]) << "each its own table";
+  EXPECT_EQ(stations[0]["validation_truth"]["terminal"]["seed"].get<int>() + 1,
+            stations[1]["validation_truth"]["terminal"]["seed"].get<int>());
+
+  const std::string quick = R"(, "items": ["scale_factor"], "params": {"scale_factor": {"rates_dps": [20, 100], "orientations": ["+z"]}})";
+  auto create = [&](const std::string& station, int priority) {
+    auto r = call(http::verb::post, "/api/v1/jobs",
+                  R"({"station": ")" + station + R"(", "priority": )" + std::to_string(priority) + quick + "}");
+    EXPECT_EQ(r.status, 201) << r.body;
+    return r.j()["id"].get<std::int64_t>();
+  };
+  // virtual-1: a (all six rates, the three axes: about 2 s of wall time here)
+  // runs first; then c (priority 5) before b (0); d is cancelled while queued.
+  auto long_job = call(http::verb::post, "/api/v1/jobs", R"({"station": "virtual-1", "items": ["scale_factor"]})");
+  ASSERT_EQ(long_job.status, 201) << long_job.body;
+  const auto a = long_job.j()["id"].get<std::int64_t>();
+  const auto on2 = create("virtual-2", 0);
+  const auto b = create("virtual-1", 0);
+  const auto c = create("virtual-1", 5);
+  const auto d = create("virtual-1", 9);
+  auto cancelled = call(http::verb::post, "/api/v1/jobs/" + std::to_string(d) + "/cancel");
+  ASSERT_EQ(cancelled.status, 200) << cancelled.body;
+  EXPECT_EQ(cancelled.j()["state"], "cancelled") << "d was still queued behind a";
+  EXPECT_EQ(call(http::verb::get, "/api/v1/jobs/" + std::to_string(a)).j()["priority"], 0);
+
+  for (auto id : {a, on2, b, c}) {
+    const json job = wait_done(get, id, std::chrono::minutes(5));
+    ASSERT_EQ(job["state"], "done") << job.dump(2) << srv.diagnostics();
+  }
+  const auto started = [&](std::int64_t id) {
+    return call(http::verb::get, "/api/v1/jobs/" + std::to_string(id)).j()["started_at"].get<std::string>();
+  };
+  EXPECT_LT(started(c), started(b)) << "priority 5 ran before the earlier priority 0";
+  // The two stations ran at the same time: a's run and on2's overlap (ISO-8601 UTC
+  // strings of one format compare as times).
+  const auto finished = [&](std::int64_t id) {
+    return call(http::verb::get, "/api/v1/jobs/" + std::to_string(id)).j()["finished_at"].get<std::string>();
+  };
+  EXPECT_LT(started(a), finished(on2));
+  EXPECT_LT(started(on2), finished(a));
+  const json dj = call(http::verb::get, "/api/v1/jobs/" + std::to_string(d)).j();
+  EXPECT_EQ(dj["state"], "cancelled");
+  EXPECT_TRUE(dj["started_at"].is_null()) << "a cancelled queued job never starts";
+  // The record over the API: steps, streams, a window of the CSV.
+  const std::string base = "/api/v1/jobs/" + std::to_string(a);
+  const json steps = call(http::verb::get, base + "/steps").j()["steps"];
+  ASSERT_EQ(steps.size(), 36u) << steps.dump(2);
+  EXPECT_EQ(steps[0]["kind"], "rate");
+  const json streams = call(http::verb::get, base + "/streams").j()["streams"];
+  ASSERT_EQ(streams.size(), 1u);
+  EXPECT_EQ(streams[0]["name"], "terminal.imu");
+  EXPECT_EQ(streams[0]["sha256"].get<std::string>().size(), 64u);
+  const auto window = call(http::verb::get, base + "/streams/terminal.imu.csv?from_ns=" +
+                                                std::to_string(steps[1]["t_start_ns"].get<std::int64_t>()) +
+                                                "&to_ns=" + std::to_string(steps[1]["t_end_ns"].get<std::int64_t>()));
+  ASSERT_EQ(window.status, 200) << window.body;
+  EXPECT_NE(window.content_type.find("text/csv"), std::string::npos);
+  EXPECT_TRUE(window.body.starts_with("time_s,step,test,"));
+  EXPECT_NE(window.body.find(",scale_factor-1,rate,"), std::string::npos);
+  EXPECT_EQ(window.body.find(",scale_factor-0,"), std::string::npos) << "only the window";
+  EXPECT_EQ(call(http::verb::get, base + "/streams/simulator.truth.csv").status, 404);
+  const auto bad_window = call(http::verb::get, base + "/streams/terminal.imu.csv?from_ns=yesterday");
+  EXPECT_EQ(bad_window.status, 400);
+  EXPECT_EQ(bad_window.j()["field"], "from_ns");
+
+  // Each station's results agree with its own terminal's truth.
+  for (const auto& [id, idx] : {std::pair{a, 0}, std::pair{on2, 1}}) {
+    const json truth = stations[idx]["validation_truth"]["terminal"]["gyro"]["scale_factor_ppm"];
+    const json rows = call(http::verb::get, "/api/v1/jobs/" + std::to_string(id) + "/results").j()["results"];
+    int checked = 0;
+    for (const auto& r : rows)
+      if (r["quantity"] == "K_error_ppm" && r["axis"] == "z") {
+        EXPECT_NEAR(r["value"].get<double>(), truth[2].get<double>(), r["U"].get<double>()) << r.dump();
+        ++checked;
+      }
+    EXPECT_EQ(checked, 1) << rows.dump(2);
+  }
+  EXPECT_EQ(srv.stop(), 0);
+
+  const std::string db = (dir / "navcal.db").string();
+  EXPECT_EQ(run_capture("sqlite3 " + db + " \"SELECT count(*) FROM audit_log WHERE action = 'job.create'\""), "5\n")
+      << "each creation audited once";
+  EXPECT_EQ(run_capture("sqlite3 " + db + " \"SELECT count(*) FROM audit_log WHERE action = 'job.cancel'\""), "1\n")
+      << "the cancel audited once";
+  fs::remove_all(dir);
+}
+
+// A kill -9 in the middle of a recording: after the restart the job is
+// interrupted, every sample committed before the kill is still in its record,
+// the database passes its integrity check, and the resumed job completes from
+// its last completed step with results that agree with the station's truth.
+TEST(ServeSystem, KillNineDuringARecordingThenResume) {
+  const fs::path dir = fs::temp_directory_path() / ("navcal-system-kill-" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  const std::string token_out = run_capture(std::string(NAVCAL_BIN) + " token create --data-dir " + dir.string() + " --role operator");
+  const std::string token = token_out.substr(0, token_out.find_first_of("\r\n"));
+  const std::vector<std::string> slow = {"--virtual-speed", "20"};
+  auto srv = std::make_unique<Server>(dir, slow);
+  const auto call = [&](http::verb verb, const std::string& target, const std::string& body = "") {
+    try {
+      return request(srv->port(), verb, target, token, body);
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << target << ": " << e.what() << "\n" << srv->diagnostics();
+      throw;
+    }
+  };
+  const json truth = call(http::verb::get, "/api/v1/stations/virtual-1").j()["validation_truth"]["terminal"]["gyro"]["bias_dph"];
+  auto created = call(http::verb::post, "/api/v1/jobs",
+                      R"({"station": "virtual-1", "items": ["bias"], "params": {"bias": {"dwell_s": 60, "settle_s": 2}}})");
+  ASSERT_EQ(created.status, 201) << created.body;
+  const std::int64_t id = created.j()["id"];
+  const std::string base = "/api/v1/jobs/" + std::to_string(id);
+
+  // Kill it once the first position is recorded and the second is under way.
+  std::size_t steps_before = 0;
+  for (int i = 0; i < 600 && steps_before < 1; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    steps_before = call(http::verb::get, base + "/steps").j()["steps"].size();
+  }
+  ASSERT_GE(steps_before, 1u);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const json streams_before = call(http::verb::get, base + "/streams").j()["streams"];
+  ASSERT_EQ(streams_before.size(), 1u);
+  const std::int64_t committed = streams_before[0]["count"];
+  steps_before = call(http::verb::get, base + "/steps").j()["steps"].size();
+  ASSERT_LT(steps_before, 4u) << "the kill falls inside the recording";
+  srv->kill9();
+
+  EXPECT_EQ(run_capture("sqlite3 " + (dir / "navcal.db").string() + " 'PRAGMA integrity_check'"), "ok\n");
+  srv = std::make_unique<Server>(dir, slow, /*first_start=*/false);
+  json job = call(http::verb::get, base).j();
+  ASSERT_EQ(job["state"], "interrupted") << job.dump(2);
+  EXPECT_GE(call(http::verb::get, base + "/streams").j()["streams"][0]["count"].get<std::int64_t>(), committed)
+      << "no committed sample is lost";
+  EXPECT_EQ(call(http::verb::get, base + "/steps").j()["steps"].size(), steps_before);
+
+  auto resumed = call(http::verb::post, base + "/resume");
+  ASSERT_EQ(resumed.status, 200) << resumed.body;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  do {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    job = call(http::verb::get, base).j();
+  } while (job["state"] != "done" && job["state"] != "failed" && std::chrono::steady_clock::now() < deadline);
+  ASSERT_EQ(job["state"], "done") << job.dump(2) << srv->diagnostics();
+  EXPECT_EQ(call(http::verb::get, base + "/steps").j()["steps"].size(), 4u);
+  EXPECT_GT(call(http::verb::get, base + "/streams").j()["streams"][0]["count"].get<std::int64_t>(), committed);
+  const json rows = call(http::verb::get, base + "/results").j()["results"];
+  ASSERT_EQ(rows.size(), 3u) << rows.dump(2);
+  for (const auto& r : rows) {
+    const int axis = r["axis"] == "x" ? 0 : r["axis"] == "y" ? 1 : 2;
+    EXPECT_NEAR(r["value"].get<double>(), truth[axis].get<double>(), r["U"].get<double>()) << r.dump();
+  }
+  EXPECT_EQ(srv->stop(), 0);
   fs::remove_all(dir);
 }

@@ -8,6 +8,7 @@
 #include <charconv>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -270,16 +271,6 @@ Router::Router(RouterConfig config, jobs::JobService& jobs, Auth& auth)
 
 Router::~Router() = default;
 
-void Router::audit(const std::string& actor, const std::string& action, const std::string& detail) {
-  // The job exists by now: a failed audit write must not make the client retry (and
-  // create it twice). It is logged loudly instead.
-  try {
-    auth_.audit(actor, action, detail);
-  } catch (const std::exception& e) {
-    spdlog::error("audit log: could not record {} by {} ({}): {}", action, actor, detail, e.what());
-  }
-}
-
 HttpResponse Router::problem(int status, std::string_view title, std::string_view detail, std::string_view field,
                              std::string_view instance) {
   if (status < 400 || status > 599) status = 500;
@@ -387,7 +378,8 @@ std::variant<Principal, HttpResponse> Router::authorize_websocket(const HttpRequ
 
 struct Router::Route {
   enum Id {
-    none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_record, job_cancel, ws
+    none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_record, job_cancel,
+    job_steps, job_streams, job_stream_csv, job_resume, job_close, ws
   } id = none;
   std::string allow;  ///< the Allow header: methods this path accepts
   std::string param;  ///< the path parameter (raw)
@@ -418,6 +410,16 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     rt = {Route::job_record, "GET, HEAD", std::string(seg[1])};
   else if (n == 3 && is(0, "jobs") && param_ok && is(2, "cancel"))
     rt = {Route::job_cancel, "POST", std::string(seg[1])};
+  else if (n == 3 && is(0, "jobs") && param_ok && is(2, "resume"))
+    rt = {Route::job_resume, "POST", std::string(seg[1])};
+  else if (n == 3 && is(0, "jobs") && param_ok && is(2, "close"))
+    rt = {Route::job_close, "POST", std::string(seg[1])};
+  else if (n == 3 && is(0, "jobs") && param_ok && is(2, "steps"))
+    rt = {Route::job_steps, "GET, HEAD", std::string(seg[1])};
+  else if (n == 3 && is(0, "jobs") && param_ok && is(2, "streams"))
+    rt = {Route::job_streams, "GET, HEAD", std::string(seg[1])};
+  else if (n == 4 && is(0, "jobs") && param_ok && is(2, "streams") && seg[3].size() > 4 && seg[3].ends_with(".csv"))
+    rt = {Route::job_stream_csv, "GET, HEAD", std::string(seg[1])};
   else if (n == 1 && is(0, "ws")) rt = {Route::ws, "GET", ""};
 
   if (rt.id == Route::none)
@@ -512,6 +514,11 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     case Route::job:
     case Route::job_results:
     case Route::job_record:
+    case Route::job_steps:
+    case Route::job_streams:
+    case Route::job_stream_csv:
+    case Route::job_resume:
+    case Route::job_close:
     case Route::job_cancel: {
       auto id = id_of(rt.param);
       if (auto* r = std::get_if<HttpResponse>(&id)) {
@@ -521,6 +528,32 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
       const std::int64_t job_id = std::get<std::int64_t>(id);
       if (rt.id == Route::job) return json_response(200, jobs_.get(job_id));
       if (rt.id == Route::job_results) return json_response(200, jobs_.results(job_id));
+      if (rt.id == Route::job_steps) return json_response(200, jobs_.steps(job_id));
+      if (rt.id == Route::job_streams) return json_response(200, jobs_.streams(job_id));
+      if (rt.id == Route::job_stream_csv) {
+        const std::string file(seg[3]);
+        const std::string name = file.substr(0, file.size() - 4);
+        std::int64_t from_ns = std::numeric_limits<std::int64_t>::min(), to_ns = std::numeric_limits<std::int64_t>::max();
+        for (const auto& [key, target] : {std::pair{"from_ns", &from_ns}, std::pair{"to_ns", &to_ns}}) {
+          const auto v = query_param(query, key);
+          if (!v) continue;
+          std::int64_t x = 0;
+          const auto [p, ec] = std::from_chars(v->data(), v->data() + v->size(), x);
+          if (ec != std::errc() || p != v->data() + v->size() || v->empty())
+            return problem(400, "Bad Request",
+                           std::string(key) + " must be an integer time tag in ns since the GPS epoch, got '" + *v + "'",
+                           key, path);
+          *target = x;
+        }
+        HttpResponse r;
+        r.status = 200;
+        r.body = jobs_.stream_csv(job_id, name, from_ns, to_ns);
+        r.set_header("Content-Type", "text/csv; charset=utf-8");
+        r.set_header("Content-Disposition",
+                     "attachment; filename=\"navcal-job-" + std::to_string(job_id) + "-" + name + ".csv\"");
+        r.set_header("Cache-Control", "no-store");
+        return r;
+      }
       if (rt.id == Route::job_record) {
         HttpResponse r;
         r.status = 200;
@@ -531,9 +564,23 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
         return r;
       }
       if (auto denied = need_operator()) return std::move(*denied);
-      auto j = jobs_.cancel(job_id, who.name);
-      audit(who.name, "job.cancel", "job " + std::to_string(job_id));
-      return json_response(200, j);
+      if (rt.id == Route::job_resume) return json_response(200, jobs_.resume(job_id, who.name));
+      if (rt.id == Route::job_close) {
+        auto body = parse_object_body(req);
+        if (auto* r = std::get_if<HttpResponse>(&body)) return std::move(*r);
+        const json& b = std::get<json>(body);
+        for (auto it = b.begin(); it != b.end(); ++it)
+          if (it.key() != "reason")
+            return problem(400, "Bad Request", "unknown field '" + it.key() + "' (allowed here: reason)", "/" + it.key(), path);
+        const auto reason = b.find("reason");
+        if (reason == b.end() || !reason->is_string() || reason->get<std::string>().empty() ||
+            reason->get<std::string>().size() > 2000)
+          return problem(400, "Bad Request", "a reason (a string of 1–2000 characters) is needed to close a job", "/reason",
+                         path);
+        return json_response(200, jobs_.close(job_id, who.name, reason->get<std::string>()));
+      }
+      // The job service audits the cancel, once.
+      return json_response(200, jobs_.cancel(job_id, who.name));
     }
     case Route::ws: {
       auto r = problem(426, "Upgrade Required",
@@ -557,8 +604,6 @@ HttpResponse Router::create_job(const HttpRequest& req, const Principal& who, st
     auto r = json_response(201, created);
     if (const auto id = created.find("id"); id != created.end() && id->is_number_integer())
       r.set_header("Location", std::string(kApiPrefix) + "/jobs/" + std::to_string(id->get<std::int64_t>()));
-    audit(who.name, "job.create",
-          "job " + (created.contains("id") ? api::to_text(created["id"]) : std::string("?")) + " " + api::to_text(j));
     return r;
   };
 

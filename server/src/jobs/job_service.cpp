@@ -15,10 +15,13 @@
 #include "navcal/db/repositories.hpp"
 #include "navcal/drivers/device_error.hpp"
 #include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/analysis.hpp"
 #include "navcal/server/jobs/job_request.hpp"
+#include "navcal/server/jobs/job_state.hpp"
 #include "navcal/server/jobs/procedure.hpp"
 #include "navcal/server/jobs/record_export.hpp"
 #include "navcal/server/jobs/station.hpp"
+#include "navcal/server/jobs/table_procedures.hpp"
 #include "navcal/core/scale_factor.hpp"
 #include "navcal/core/uncertainty.hpp"
 
@@ -43,6 +46,7 @@ json iso_time_or_null(std::int64_t unix_ms) {
 json job_json(const db::JobRow& j) {
   json req = json::parse(j.request_json, nullptr, false);
   if (req.is_discarded()) req = json::object();
+  json deviations = req.value("deviations", json::array());
   return {{"id", j.id},
           {"station", j.station},
           {"state", j.state},
@@ -53,7 +57,9 @@ json job_json(const db::JobRow& j) {
           {"created_by", j.created_by},
           {"created_at", iso_time_or_null(j.created_at_ms)},
           {"started_at", iso_time_or_null(j.started_at_ms)},
-          {"finished_at", iso_time_or_null(j.finished_at_ms)}};
+          {"finished_at", iso_time_or_null(j.finished_at_ms)},
+          {"priority", j.priority},
+          {"deviations", deviations}};
 }
 
 std::string format_fixed(double v, int decimals) {
@@ -101,6 +107,17 @@ struct JobService::Impl {
   Impl(std::shared_ptr<db::Database> d, EventBus& e)
       : db(d), events(e), jobs(d), steps(d), samples(d), results(d), audit(d) {}
 
+  /// Each action is audited once, here. The action has happened by now: a failed
+  /// audit write must not fail the request (a client would retry and create the
+  /// job twice), so it is logged loudly instead.
+  void record(const std::string& actor, const std::string& action, const std::string& detail) noexcept {
+    try {
+      audit.append(actor, action, detail);
+    } catch (const std::exception& e) {
+      spdlog::error("audit log: could not record {} by {} ({}): {}", action, actor, detail, e.what());
+    }
+  }
+
   void publish_job(std::int64_t id) {
     if (auto j = jobs.get(id)) events.publish(json{{"type", "job.updated"}, {"job", job_json(*j)}}.dump());
   }
@@ -109,9 +126,7 @@ struct JobService::Impl {
     const Station& s = *rt.station;
     json devices = json::array();
     for (const auto& d : s.devices) devices.push_back({{"kind", d.kind}, {"protocol", d.protocol}, {"endpoint", d.endpoint}});
-    int queued = 0;
-    for (const auto& j : jobs.list(500))
-      if (j.station == s.id && j.state == "queued") ++queued;
+    const int queued = jobs.queued_count(s.id);
     json out = {{"id", s.id},
                 {"name", s.name},
                 {"kind", s.kind},
@@ -141,7 +156,8 @@ struct JobService::Impl {
     while (!stopping) {
       std::optional<db::JobRow> job;
       try {
-        job = jobs.next_queued(rt.station->id);
+        // Taken and marked running in one statement: a cancel either beat it or finds it running.
+        job = jobs.claim_next(rt.station->id, "connecting to the station's devices");
       } catch (const std::exception& e) {
         spdlog::error("station {}: cannot read the queue: {}", rt.station->id, e.what());
       }
@@ -162,7 +178,7 @@ struct JobService::Impl {
         // Only the bookkeeping around a job can get here (the procedure's own failures are caught inside).
         spdlog::error("station {}: job {}: {}", rt.station->id, job->id, e.what());
         try {
-          jobs.set_state(job->id, "failed", std::string("internal error: ") + e.what());
+          jobs.transition(job->id, "running", "failed", std::string("internal error: ") + e.what());
           publish_job(job->id);
         } catch (...) {
         }
@@ -177,10 +193,8 @@ struct JobService::Impl {
 
   void run_job(StationRuntime& rt, const db::JobRow& job) {
     const Station& st = *rt.station;
-    const json req_json = json::parse(job.request_json);
-    JobRequest req = parse_job_request(req_json, {core::radps_to_dps(st.inner_rate_limit_radps)});
+    JobRequest req = stored_job_request(job.request_json, {core::radps_to_dps(st.inner_rate_limit_radps)});
 
-    jobs.set_state(job.id, "running", "connecting to the station's devices");
     publish_job(job.id);
     spdlog::info("job {} on {}: started", job.id, st.id);
 
@@ -213,6 +227,7 @@ struct JobService::Impl {
 
     Recorder recorder(samples, job.id, "terminal.imu");
     std::string final_state = "failed", final_message;
+    std::string current = "running";  // the state the runner holds the job in
     // Outlives the step (the guard inside stops it first) so that a failure can
     // say whether the station could still command the table.
     std::unique_ptr<drivers::Turntable> table;
@@ -223,21 +238,47 @@ struct JobService::Impl {
       auto terminal = st.make_terminal();
       terminal->open();
       ProcedureContext ctx{job.id, st, *table, *terminal, *st.fixture, recorder, steps, progress, check_continue, live};
+      // A resumed job: the steps it completed before the interruption are kept and skipped.
+      ctx.steps_done_before = static_cast<int>(steps.for_job(job.id).size());
+      ctx.next_step_seq = 0;
 
-      std::vector<db::ResultRow> rows;
-      for (const auto& item : req.items) {
-        if (item == "scale_factor") {
-          auto r = run_scale_factor(ctx, req.scale_factor);
-          for (auto& row : r) {
-            row.estimator_version = core::ScaleFactorEstimator::kVersion;
-            row.params_json = req.scale_factor.to_json().dump();
-          }
-          rows.insert(rows.end(), r.begin(), r.end());
+      // The plan: each item's device time, for the job's progress.
+      double total_s = 0, done_s = 0;
+      for (const auto item : req.items) total_s += planned_device_s(item, req);
+      for (const auto item : req.items) {
+        const double item_s = planned_device_s(item, req);
+        const std::string label(to_string(item));
+        const PhaseProgress item_progress = [&](double f, const std::string& m) {
+          progress(total_s > 0 ? (done_s + std::clamp(f, 0.0, 1.0) * item_s) / total_s : 0.0, label + ": " + m);
+        };
+        switch (item) {
+          case Item::ScaleFactor: run_scale_factor(ctx, req.scale_factor, item_progress); break;
+          case Item::Misalignment:
+            if (!misalignment_shares_scale_factor_steps(req)) run_misalignment(ctx, req.misalignment, item_progress);
+            break;
+          case Item::Bias: run_bias(ctx, req.bias, item_progress); break;
+          case Item::Accel: run_accel(ctx, req.accel, item_progress); break;
+          case Item::BiasStability: run_bias_stability(ctx, req.bias_stability, item_progress); break;
+          default: throw std::logic_error("item " + label + " has no procedure");
         }
+        done_s += item_s;
       }
       table->stop_all();
       terminal->close();
       recorder.flush();
+
+      // Acquisition is over: the results come from the stored record alone.
+      if (!jobs.transition(job.id, "running", "analysing", "analysing the record of " +
+                                                              std::to_string(recorder.count()) + " samples"))
+        throw std::runtime_error("the job left 'running' while its station held it");
+      current = "analysing";
+      publish_job(job.id);
+      std::vector<db::ResultRow> rows;
+      try {
+        rows = analyse_job(db, job.id, req, st);
+      } catch (const std::invalid_argument& e) {
+        throw std::runtime_error(std::string("the analysis of the record failed: ") + e.what());
+      }
       const std::string hash = samples.record_hash(job.id);
       for (auto& r : rows) {
         r.job_id = job.id;
@@ -258,7 +299,7 @@ struct JobService::Impl {
       if (table && table->link_state() == drivers::LinkState::LinkLost)
         final_message += "; the station can no longer command the table: its own watchdog decelerates every axis to rest";
     } catch (const std::exception& e) {
-      final_message = std::string("the procedure failed: ") + e.what();
+      final_message = current == "analysing" ? std::string(e.what()) : std::string("the procedure failed: ") + e.what();
     }
     // Keep every sample recorded so far, whatever happened.
     try {
@@ -269,13 +310,13 @@ struct JobService::Impl {
     }
     table.reset();  // the step's guard has stopped it: close the link
     if (final_state != "done") final_message += " (" + std::to_string(recorder.count()) + " samples kept in the record)";
-    jobs.set_state(job.id, final_state, final_message);
+    const auto from = job_state_from(current), to = job_state_from(final_state);
+    if (!from || !to || !can_transition(*from, *to))
+      spdlog::error("job {}: no transition from '{}' to '{}'", job.id, current, final_state);
+    if (!jobs.transition(job.id, current, final_state, final_message))
+      spdlog::error("job {}: it left '{}' while the runner held it; '{}' not recorded", job.id, current, final_state);
     if (final_state == "done") jobs.set_progress(job.id, 1.0, final_message);
-    try {
-      audit.append("station:" + st.id, "job." + final_state, "job " + std::to_string(job.id) + ": " + final_message);
-    } catch (const std::exception& e) {
-      spdlog::error("audit log: {}", e.what());
-    }
+    record("station:" + st.id, "job." + final_state, "job " + std::to_string(job.id) + ": " + final_message);
     publish_job(job.id);
     spdlog::info("job {} on {}: {} — {}", job.id, st.id, final_state, final_message);
   }
@@ -321,8 +362,8 @@ nlohmann::json JobService::create(const nlohmann::json& body, const std::string&
     if (it->second->station->inner_rate_limit_radps > 0) limit_dps = core::radps_to_dps(it->second->station->inner_rate_limit_radps);
   }
   const JobRequest req = parse_job_request(body, {limit_dps});
-  const auto id = impl_->jobs.create(req.station, req.to_json().dump(), user);
-  impl_->audit.append(user, "job.create", "job " + std::to_string(id) + " on " + req.station + ": " + req.to_json().dump());
+  const auto id = impl_->jobs.create(req.station, req.to_json().dump(), user, req.priority);
+  impl_->record(user, "job.create", "job " + std::to_string(id) + " on " + req.station + ": " + req.to_json().dump());
   impl_->cv.notify_all();
   impl_->publish_job(id);
   return get(id);
@@ -368,21 +409,94 @@ std::string JobService::record_csv(std::int64_t id) const {
   return std::move(out).str();
 }
 
+nlohmann::json JobService::steps(std::int64_t id) const {
+  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  json out = {{"job_id", id}, {"steps", json::array()}};
+  std::map<std::string, int> runs;  // the run of a step within its item and kind (1, 2, …)
+  for (const auto& s : impl_->steps.for_job(id)) {
+    const int run = ++runs[s.item + "/" + s.kind];
+    out["steps"].push_back({{"seq", s.seq}, {"item", s.item}, {"run", run}, {"kind", s.kind},
+                            {"orientation", s.orientation}, {"heading_deg", s.heading_deg}, {"rate_dps", s.rate_dps},
+                            {"t_start_ns", s.t_start_ns}, {"t_end_ns", s.t_end_ns}, {"state", "done"}});
+  }
+  return out;
+}
+
+nlohmann::json JobService::streams(std::int64_t id) const {
+  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  json out = {{"job_id", id}, {"record_sha256", impl_->samples.record_hash(id)}, {"streams", json::array()}};
+  for (const auto& s : impl_->samples.streams(id))
+    out["streams"].push_back({{"name", s.name}, {"count", s.count}, {"sha256", s.sha256}, {"csv", s.name + ".csv"}});
+  return out;
+}
+
+std::string JobService::stream_csv(std::int64_t id, const std::string& name, std::int64_t from_ns,
+                                   std::int64_t to_ns) const {
+  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  bool have = false;
+  std::string names;
+  for (const auto& s : impl_->samples.streams(id)) {
+    have = have || s.name == name;
+    names += (names.empty() ? "" : ", ") + s.name;
+  }
+  if (!have)
+    throw ApiError(404, "Unknown stream",
+                   "job " + std::to_string(id) + " has no stream '" + name + "' (streams: " + (names.empty() ? "none" : names) + ")");
+  if (to_ns < from_ns) throw ApiError(400, "Invalid query", "to_ns is before from_ns", "to_ns");
+  std::ostringstream out;
+  write_turntable_record_csv(impl_->db, id, out, {from_ns, to_ns});
+  return std::move(out).str();
+}
+
 nlohmann::json JobService::cancel(std::int64_t id, const std::string& user) {
   auto j = impl_->jobs.get(id);
   if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
-  if (j->state == "queued") {
-    impl_->jobs.set_state(id, "cancelled", "cancelled by " + user + " before it started");
-    impl_->audit.append(user, "job.cancel", "job " + std::to_string(id));
+  // Compare-and-set: the runner may take the job between the read and the write;
+  // then it is running, and the cancel goes to the runner instead.
+  if (j->state == "queued" &&
+      impl_->jobs.transition(id, "queued", "cancelled", "cancelled by " + user + " before it started")) {
+    impl_->record(user, "job.cancel", "job " + std::to_string(id) + " (queued: it will never start)");
     impl_->publish_job(id);
-  } else if (j->state == "running") {
+    return get(id);
+  }
+  if (j->state == "queued") j = impl_->jobs.get(id);
+  if (j->state == "running") {
     std::lock_guard lk(impl_->m);
     auto it = impl_->stations.find(j->station);
     if (it != impl_->stations.end() && it->second->current_job == id) it->second->cancel_current = true;
-    impl_->audit.append(user, "job.cancel", "job " + std::to_string(id) + " (running: the table is being stopped)");
+    impl_->record(user, "job.cancel", "job " + std::to_string(id) + " (running: the table is being stopped)");
+  } else if (j->state == "analysing") {
+    throw ApiError(409, "Job is analysing",
+                   "job " + std::to_string(id) + " has finished acquiring and is analysing its record; it cannot be cancelled");
   } else {
     throw ApiError(409, "Job already finished", "job " + std::to_string(id) + " is " + j->state + " and cannot be cancelled");
   }
+  return get(id);
+}
+
+nlohmann::json JobService::resume(std::int64_t id, const std::string& user) {
+  auto j = impl_->jobs.get(id);
+  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  const auto done = impl_->steps.for_job(id).size();
+  if (!impl_->jobs.transition(id, "interrupted", "queued",
+                              "resumed by " + user + ": queued to continue after its " + std::to_string(done) +
+                                  " completed steps"))
+    throw ApiError(409, "Job not interrupted",
+                   "job " + std::to_string(id) + " is " + impl_->jobs.get(id)->state + "; only an interrupted job can be resumed");
+  impl_->record(user, "job.resume", "job " + std::to_string(id) + " after " + std::to_string(done) + " steps");
+  impl_->cv.notify_all();
+  impl_->publish_job(id);
+  return get(id);
+}
+
+nlohmann::json JobService::close(std::int64_t id, const std::string& user, const std::string& reason) {
+  auto j = impl_->jobs.get(id);
+  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!impl_->jobs.transition(id, "interrupted", "cancelled", "closed by " + user + ": " + reason))
+    throw ApiError(409, "Job not interrupted",
+                   "job " + std::to_string(id) + " is " + impl_->jobs.get(id)->state + "; only an interrupted job can be closed");
+  impl_->record(user, "job.close", "job " + std::to_string(id) + ": " + reason);
+  impl_->publish_job(id);
   return get(id);
 }
 

@@ -69,6 +69,12 @@ void Recorder::flush() {
   buffer_.clear();
 }
 
+bool ProcedureContext::skip_done_step() {
+  if (next_step_seq >= steps_done_before) return false;
+  ++next_step_seq;
+  return true;
+}
+
 core::ImuSample ProcedureContext::next_sample(const std::string& orientation) {
   check_continue();
   auto s = terminal.next_imu(std::chrono::milliseconds(0));  // usually one is queued

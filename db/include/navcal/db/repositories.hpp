@@ -26,20 +26,32 @@ struct JobRow {
   std::int64_t created_at_ms = 0;   ///< Unix ms
   std::int64_t started_at_ms = 0;   ///< 0 until started
   std::int64_t finished_at_ms = 0;  ///< 0 until finished
+  int priority = 0;                 ///< higher runs first; equal priorities first come first served
 };
 
 class JobRepository {
  public:
   explicit JobRepository(std::shared_ptr<Database> db) : db_(std::move(db)) {}
-  std::int64_t create(const std::string& station, const std::string& request_json, const std::string& created_by);
+  std::int64_t create(const std::string& station, const std::string& request_json, const std::string& created_by,
+                      int priority = 0);
   std::optional<JobRow> get(std::int64_t id) const;
   /// Newest first; `before_id` > 0 continues a page (cursor = last id seen).
   std::vector<JobRow> list(int limit, std::int64_t before_id = 0) const;
-  /// Oldest queued job of a station, if any.
+  /// The job a station runs next: highest priority, then oldest; nullopt when none is queued.
   std::optional<JobRow> next_queued(const std::string& station) const;
+  /// Takes the station's next queued job and marks it running in one statement,
+  /// so a cancel that lands at the same moment either cancels it before it is
+  /// taken or finds it running; it can never be cancelled and then started.
+  std::optional<JobRow> claim_next(const std::string& station, const std::string& message);
+  /// Compare-and-set: moves the job to `to` only if it is in `from`. False when
+  /// it was not (another thread moved it first, or there is no such job).
+  bool transition(std::int64_t id, const std::string& from, const std::string& to, const std::string& message);
+  /// Queued jobs of a station, in the order they will run.
+  int queued_count(const std::string& station) const;
   void set_state(std::int64_t id, const std::string& state, const std::string& message);
   void set_progress(std::int64_t id, double progress, const std::string& message);
-  /// At start-up: every job left `running` becomes `interrupted` (returns their ids).
+  /// At start-up: every job a runner held (`running`, `awaiting_operator`,
+  /// `analysing`) becomes `interrupted` (returns their ids).
   std::vector<std::int64_t> mark_running_interrupted();
 
  private:
@@ -101,6 +113,18 @@ class SampleStore {
   ///   f64 gyro x, f64 gyro y, f64 gyro z [rad/s], f64 accel x, y, z [m/s²],
   ///   f64 temperature [°C]; f64 = IEEE-754 binary64 bit pattern (NaN kept as stored).
   std::string record_hash(std::int64_t job_id) const;
+
+  /// One stream of a job's record: its sample count and the SHA-256 of its
+  /// blocks alone (record_hash's layout over that stream's blocks).
+  struct StreamSummary {
+    std::string name;
+    std::int64_t count = 0;
+    std::string sha256;
+  };
+  /// The latest device time tag of any sample of any job (0 for an empty store).
+  core::GpsTimeNs latest_time_ns() const;
+  /// Every stream the job has recorded, by name.
+  std::vector<StreamSummary> streams(std::int64_t job_id) const;
 
  private:
   std::shared_ptr<Database> db_;

@@ -89,7 +89,6 @@ class Router {
   std::variant<Principal, HttpResponse> authenticate(const HttpRequest& req, std::string_view path);
 
   HttpResponse create_job(const HttpRequest& req, const Principal& who, std::string_view path);
-  void audit(const std::string& actor, const std::string& action, const std::string& detail);
 
   RouterConfig config_;
   jobs::JobService& jobs_;

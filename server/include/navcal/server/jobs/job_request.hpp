@@ -3,15 +3,35 @@
 // I/O, so every refusal is unit-testable. Defaults are filled in, so the stored
 // request says exactly what was run.
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace navcal::server::jobs {
 
-/// Calibration items of SPEC §7.1 (plus accel and bias_stability), by identity.
-const std::vector<std::string>& known_items();
+/// Calibration items of SPEC §7.1 (plus accel and bias_stability).
+enum class Item {
+  Appearance,
+  ScaleFactor,
+  Bias,
+  Misalignment,
+  Velocity,
+  Position,
+  Attitude,
+  OutageHold,
+  Accel,
+  BiasStability,
+};
+/// The wire id: "appearance", "scale_factor", "outage_hold", …
+std::string_view to_string(Item item);
+/// nullopt for an id that is no item.
+std::optional<Item> item_from(std::string_view id);
+
+/// Every item, in the order of the specification's table.
+const std::vector<Item>& known_items();
 /// Items this version can run.
-const std::vector<std::string>& runnable_items();
+const std::vector<Item>& runnable_items();
 
 /// Parameters of the scale-factor item (SPEC §7.2.2), edge units in the names.
 struct ScaleFactorParams {
@@ -23,11 +43,62 @@ struct ScaleFactorParams {
   nlohmann::json to_json() const;
 };
 
+/// Misalignment (SPEC §7.2.4) when run on its own: rate steps with X, Y and Z
+/// up in turn. With scale_factor in the same job over all three axes, its rate
+/// steps serve both and none are added.
+struct MisalignmentParams {
+  std::vector<double> rates_dps{10, 50, 100};  ///< magnitudes; ± of each is run (≥ 2 needed)
+  double min_record_s = 10;
+  double settle_s = 2;
+  double accel_dps2 = 50;
+  nlohmann::json to_json() const;
+};
+
+/// Zero bias, four-position (SPEC §7.2.3): the body axis `orientation` up
+/// (+z: X east, Y north at heading 0), table headings ψ₀, +90°, +180°, +270°.
+struct BiasParams {
+  std::string orientation = "+z";
+  double first_heading_deg = 0;  ///< ψ₀, the table azimuth of the first position
+  double dwell_s = 300;          ///< per position, after settling (§7.2.3: ≥ 300 s)
+  double settle_s = 10;
+  nlohmann::json to_json() const;
+};
+
+/// Accelerometers, six-position (±X, ±Y, ±Z up) and the 12-parameter fit.
+struct AccelParams {
+  double heading_deg = 0;  ///< table azimuth of every position
+  double dwell_s = 300;    ///< per position, after settling
+  double settle_s = 10;
+  nlohmann::json to_json() const;
+};
+
+/// Bias stability (SPEC §7.2.3, certificate rows 3–4): one static record, the
+/// non-overlapping means over `smoothing_s`, and the Allan deviation with its
+/// noise terms.
+struct BiasStabilityParams {
+  std::string orientation = "+z";
+  double heading_deg = 0;
+  double duration_s = 3600;  ///< the static record (≈ 1 h)
+  double settle_s = 60;      ///< after in-position (thermal and mechanical settling)
+  double smoothing_s = 10;   ///< 1, 10 or 100 s
+  nlohmann::json to_json() const;
+};
+
 struct JobRequest {
   std::string station;
-  std::vector<std::string> items;
+  std::vector<Item> items;
+  /// 0…9, higher first; equal priorities run first come first served.
+  int priority = 0;
   ScaleFactorParams scale_factor;
+  MisalignmentParams misalignment;
+  BiasParams bias;
+  AccelParams accel;
+  BiasStabilityParams bias_stability;
   nlohmann::json to_json() const;   ///< normalised, defaults filled
+  /// What the request shortens or leaves out against the specification, in
+  /// words, for the job and its certificate (empty when it follows it).
+  std::vector<std::string> deviations() const;
+  bool has(Item item) const;
 };
 
 /// Limits the request is checked against (from the station).
@@ -38,6 +109,9 @@ struct RequestLimits {
 /// Throws ApiError(400) naming the field as a JSON pointer for anything wrong
 /// (types, unknown keys, ranges); the station's existence is checked by the caller.
 JobRequest parse_job_request(const nlohmann::json& body, const RequestLimits& limits);
+
+/// The request of a stored job (JobRequest::to_json's text) read back.
+JobRequest stored_job_request(const std::string& request_json, const RequestLimits& limits);
 
 /// Whole turns recorded at `rate_dps` so that the record lasts ≥ min_record_s.
 int turns_for(double rate_dps, double min_record_s);

@@ -37,8 +37,24 @@ class JobService {
   /// GET /api/v1/jobs/{id}/record.csv → the raw turntable record in the layout of
   /// `navcal analyze imu` (see record_export.hpp); 404 ApiError.
   std::string record_csv(std::int64_t id) const;
+  /// GET /api/v1/jobs/{id}/steps → {"steps": [{"seq","item","run","kind","orientation","heading_deg",
+  /// "rate_dps","t_start_ns","t_end_ns","state"}]}: the tagged intervals of the record; 404 ApiError.
+  nlohmann::json steps(std::int64_t id) const;
+  /// GET /api/v1/jobs/{id}/streams → {"streams": [{"name","count","sha256"}]}; 404 ApiError.
+  nlohmann::json streams(std::int64_t id) const;
+  /// GET /api/v1/jobs/{id}/streams/{name}.csv: `terminal.imu` in the layout of
+  /// `navcal analyze imu` (the rows inside steps), within [from_ns, to_ns] of
+  /// device time; 404 ApiError for a stream the job does not have.
+  std::string stream_csv(std::int64_t id, const std::string& name, std::int64_t from_ns, std::int64_t to_ns) const;
   /// POST /api/v1/jobs/{id}/cancel → job JSON.
   nlohmann::json cancel(std::int64_t id, const std::string& user);
+  /// POST /api/v1/jobs/{id}/resume: an interrupted job is queued again and
+  /// continues after the steps it completed (they are kept, not re-recorded);
+  /// 409 ApiError for a job that is not interrupted.
+  nlohmann::json resume(std::int64_t id, const std::string& user);
+  /// POST /api/v1/jobs/{id}/close {"reason"}: an interrupted job is closed
+  /// (cancelled) with the reason; its partial record is kept. 409 otherwise.
+  nlohmann::json close(std::int64_t id, const std::string& user, const std::string& reason);
   /// GET /api/v1/stations → {"stations": [{"id","name","state","current_job", "devices": [...]}, …]}.
   nlohmann::json stations() const;
   /// GET /api/v1/stations/{id}; 404 ApiError.

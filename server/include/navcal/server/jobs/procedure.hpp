@@ -61,15 +61,19 @@ struct ProcedureContext {
   std::function<void(const LiveSample&)> live;
   /// How long the terminal may stay silent (wall clock: a liveness check, never a duration).
   int terminal_silence_ms = 3000;
+  /// The seq of the next step tagged on the record (unique within the job).
+  int next_step_seq = 0;
+  /// Steps the job completed before it was interrupted: a resumed job's plan is
+  /// the same, so its phases skip the first `steps_done_before` steps.
+  int steps_done_before = 0;
+  /// Whether the next step of the plan was recorded before the interruption;
+  /// if so it is counted as done and the phase records nothing.
+  bool skip_done_step();
 
   /// Next terminal sample: recorded, shown live, cancellation checked.
   /// Throws DeviceError when the terminal is silent or its stream failed.
   core::ImuSample next_sample(const std::string& orientation);
 };
 
-/// SPEC §7.2.2: rotate at ± each rate for whole turns with each axis up in
-/// turn, fit per axis. Returns result rows without version/params/hash (the
-/// runner adds those).
-std::vector<db::ResultRow> run_scale_factor(ProcedureContext& ctx, const ScaleFactorParams& p);
 
 }  // namespace navcal::server::jobs

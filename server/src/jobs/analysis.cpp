@@ -1,0 +1,240 @@
+#include "navcal/server/jobs/analysis.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <span>
+#include <tuple>
+#include <utility>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+
+#include "navcal/core/allan.hpp"
+#include "navcal/core/uncertainty.hpp"
+#include "navcal/core/units.hpp"
+#include "navcal/server/jobs/record_export.hpp"
+
+namespace navcal::server::jobs {
+namespace {
+
+constexpr const char* kAxisNames[3] = {"x", "y", "z"};
+
+nlohmann::json budget_json(const core::UncertaintyBudget& b, double scale) {
+  nlohmann::json comps = nlohmann::json::array();
+  for (const auto& c : b.components()) {
+    comps.push_back({{"name", c.name},
+                     {"type", c.type == core::UncertaintyType::A ? "A" : "B"},
+                     {"standard_uncertainty", c.standard_uncertainty},
+                     {"sensitivity", c.sensitivity},
+                     {"contribution", c.contribution() * scale},
+                     {"dof", std::isfinite(c.degrees_of_freedom) ? nlohmann::json(c.degrees_of_freedom) : nlohmann::json(nullptr)}});
+  }
+  const double nu = b.effective_degrees_of_freedom();
+  return {{"components", comps},
+          {"combined_standard_uncertainty", b.combined_standard_uncertainty() * scale},
+          {"effective_dof", std::isfinite(nu) ? nlohmann::json(nu) : nlohmann::json(nullptr)},
+          {"k", b.coverage_factor()},
+          {"U", b.expanded_uncertainty() * scale}};
+}
+
+db::ResultRow row(Item item, const std::string& axis, const std::string& q, double value, const std::string& unit,
+                  const core::UncertaintyBudget& b, double scale) {
+  db::ResultRow r;
+  r.item = std::string(to_string(item));
+  r.axis = axis;
+  r.quantity = q;
+  r.value = value;
+  r.unit = unit;
+  r.U = b.components().empty() ? std::nan("") : b.expanded_uncertainty() * scale;
+  r.k = b.components().empty() ? 2.0 : b.coverage_factor();
+  r.budget_json = b.components().empty() ? "null" : budget_json(b, scale).dump();
+  r.estimator_version = core::TurntableAnalysis::kVersion;
+  return r;
+}
+
+db::ResultRow estimate_row(Item item, const std::string& axis, const std::string& q, const core::Estimate& e,
+                           const std::string& unit, double scale) {
+  return row(item, axis, q, e.value * scale, unit, e.budget, scale);
+}
+
+struct Pair {
+  const char* name;
+  int i, j;
+};
+constexpr Pair kPairs[] = {{"yx", 1, 0}, {"zx", 2, 0}, {"xy", 0, 1}, {"zy", 2, 1}, {"xz", 0, 2}, {"yz", 1, 2}};
+
+std::string notes_of(const core::TurntableAnalysis& a) {
+  std::string why;
+  for (const auto& n : a.notes) why += (why.empty() ? "" : "; ") + n;
+  return why.empty() ? std::string() : " (" + why + ")";
+}
+
+}  // namespace
+
+core::Site site_of(const Station& station) { return core::Site{station.latitude_rad, station.height_m, std::nullopt}; }
+
+core::TurntableAnalysisOptions turntable_options_of(const Station& station) {
+  core::TurntableAnalysisOptions o;
+  o.uncertainty.rate_accuracy = station.rate_accuracy;
+  return o;
+}
+
+std::vector<db::ResultRow> turntable_results(const core::TurntableAnalysis& a, const JobRequest& req) {
+  std::vector<db::ResultRow> rows;
+  if (req.has(Item::ScaleFactor)) {
+    const std::string params = req.scale_factor.to_json().dump();
+    int axes = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (!a.gyro_scale_factor[static_cast<std::size_t>(i)]) continue;
+      const core::ScaleFactorResult& r = *a.gyro_scale_factor[static_cast<std::size_t>(i)];
+      const std::string ax = kAxisNames[i];
+      rows.push_back(row(Item::ScaleFactor, ax, "K", r.K, "1", r.K_budget, 1.0));
+      rows.push_back(row(Item::ScaleFactor, ax, "K_error_ppm", r.K_error_ppm, "ppm", r.K_budget, 1e6));
+      rows.push_back(row(Item::ScaleFactor, ax, "nonlinearity_ppm", r.nonlinearity_ppm, "ppm", r.nonlinearity_budget, 1.0));
+      rows.push_back(row(Item::ScaleFactor, ax, "asymmetry_ppm", r.asymmetry_ppm, "ppm", r.asymmetry_budget, 1.0));
+      ++axes;
+    }
+    if (axes == 0)
+      throw std::invalid_argument("the record holds no axis with rate steps at 3 or more distinct rates, so no scale "
+                                  "factor can be fitted" + notes_of(a));
+    for (auto& r : rows) r.params_json = params;
+  }
+  const auto add = [&rows](std::vector<db::ResultRow> more, const std::string& params) {
+    for (auto& r : more) r.params_json = params;
+    rows.insert(rows.end(), more.begin(), more.end());
+  };
+  if (req.has(Item::Bias)) {
+    if (!a.gyro_bias) throw std::invalid_argument("the record holds no four-position steps for the bias" + notes_of(a));
+    std::vector<db::ResultRow> more;
+    for (int i = 0; i < 3; ++i)
+      more.push_back(estimate_row(Item::Bias, kAxisNames[i], "bias_dph", a.gyro_bias->bias_radps[static_cast<std::size_t>(i)],
+                                  "°/h", core::radps_to_dph(1.0)));
+    add(std::move(more), req.bias.to_json().dump());
+  }
+  if (req.has(Item::Misalignment)) {
+    if (!a.gyro_misalignment)
+      throw std::invalid_argument("the record holds no rate steps at 2 or more rates for every axis, which the "
+                                  "misalignment needs" + notes_of(a));
+    std::vector<db::ResultRow> more;
+    for (const auto& p : kPairs)
+      more.push_back(estimate_row(Item::Misalignment, p.name, "misalignment_arcsec", a.gyro_misalignment->at(p.i, p.j), "″",
+                                  core::rad_to_arcsec(1.0)));
+    add(std::move(more), req.misalignment.to_json().dump());
+  }
+  if (req.has(Item::Accel)) {
+    // The specification's six-position formulas where the record has all six
+    // directions; the 12-parameter fit otherwise.
+    const core::AccelCalibration* c = a.accel_six_position ? &*a.accel_six_position : a.accel_fit ? &*a.accel_fit : nullptr;
+    if (!c) throw std::invalid_argument("the record holds no six-position steps for the accelerometers" + notes_of(a));
+    std::vector<db::ResultRow> more;
+    for (int i = 0; i < 3; ++i)
+      more.push_back(estimate_row(Item::Accel, kAxisNames[i], "bias_mps2", c->bias_mps2[static_cast<std::size_t>(i)], "m/s²", 1.0));
+    for (int i = 0; i < 3; ++i) {
+      const core::Estimate& K = c->scale_factor[static_cast<std::size_t>(i)];
+      more.push_back(row(Item::Accel, kAxisNames[i], "K_error_ppm", (K.value - 1.0) * 1e6, "ppm", K.budget, 1e6));
+    }
+    for (const auto& p : kPairs)
+      more.push_back(estimate_row(Item::Accel, p.name, "misalignment_arcsec", c->misalignment.at(p.i, p.j), "″",
+                                  core::rad_to_arcsec(1.0)));
+    nlohmann::json params = req.accel.to_json();
+    params["method"] = a.accel_six_position ? "six_position" : "twelve_parameter_fit";
+    add(std::move(more), params.dump());
+  }
+  return rows;
+}
+
+std::vector<db::ResultRow> bias_stability_results(std::span<const core::ImuSample> record,
+                                                  const core::TurntableAnalysis& a, const BiasStabilityParams& p) {
+  if (record.size() < 3) throw std::invalid_argument("the bias-stability record holds fewer than 3 samples");
+  const core::TurntableAnalysisOptions nominal;
+  std::vector<db::ResultRow> rows;
+  const nlohmann::json params = p.to_json();
+  constexpr core::ImuChannel kGyro[3] = {core::ImuChannel::GyroX, core::ImuChannel::GyroY, core::ImuChannel::GyroZ};
+  constexpr core::ImuChannel kAccel[3] = {core::ImuChannel::AccelX, core::ImuChannel::AccelY, core::ImuChannel::AccelZ};
+  const auto k_u = [&](const core::Estimate* K) {
+    // The channel's K measured in this job, else 1 with the nominal half-width (rectangular).
+    if (K) return std::pair{K->value, K->standard_uncertainty()};
+    return std::pair{1.0, nominal.uncertainty.nominal_scale_factor_half_width / std::sqrt(3.0)};
+  };
+  for (int i = 0; i < 3; ++i) {
+    const auto axis = static_cast<std::size_t>(i);
+    core::BiasStabilityOptions o;
+    o.smoothing_s = p.smoothing_s;
+    core::Estimate gyro_k;
+    const core::Estimate* gk = nullptr;
+    if (a.gyro_scale_factor[axis]) {
+      gyro_k.value = a.gyro_scale_factor[axis]->K;
+      gyro_k.budget = a.gyro_scale_factor[axis]->K_budget;
+      gk = &gyro_k;
+    }
+    std::tie(o.scale_factor, o.scale_factor_u) = k_u(gk);
+    const core::BiasStability g = core::bias_stability(record, kGyro[i], o);
+    rows.push_back(row(Item::BiasStability, kAxisNames[i], "gyro_bias_stability_dph", core::radps_to_dph(g.value), "°/h",
+                       g.budget, core::radps_to_dph(1.0)));
+    const core::AccelCalibration* ac = a.accel_six_position ? &*a.accel_six_position : a.accel_fit ? &*a.accel_fit : nullptr;
+    std::tie(o.scale_factor, o.scale_factor_u) = k_u(ac ? &ac->scale_factor[axis] : nullptr);
+    const core::BiasStability f = core::bias_stability(record, kAccel[i], o);
+    rows.push_back(row(Item::BiasStability, kAxisNames[i], "accel_bias_stability_mps2", f.value, "m/s²", f.budget, 1.0));
+
+    // The Allan deviation's noise terms with their 95 % intervals (read off the
+    // curve; the interval is the budget, stated as such).
+    core::AllanOptions ao;
+    ao.confidence = 0.95;
+    const core::AllanResult al = core::allan_deviation(record, kGyro[i], ao);
+    const auto term = [&](const core::AllanNoiseTerm& t, const std::string& q, const std::string& unit, double scale) {
+      db::ResultRow r;
+      r.item = std::string(to_string(Item::BiasStability));
+      r.axis = kAxisNames[i];
+      r.quantity = q;
+      r.unit = unit;
+      r.value = t.value * scale;
+      r.U = t.found ? std::max(t.high - t.value, t.value - t.low) * scale : std::nan("");
+      r.k = 2.0;
+      r.estimator_version = std::string("allan/1+") + core::TurntableAnalysis::kVersion;
+      r.budget_json = nlohmann::json{{"method", "Allan deviation, 95 % confidence interval of the curve points (SP 1065)"},
+                                     {"found", t.found},
+                                     {"low", t.low * scale},
+                                     {"high", t.high * scale},
+                                     {"tau_min_s", t.tau_min_s},
+                                     {"tau_max_s", t.tau_max_s},
+                                     {"points", t.points}}
+                          .dump();
+      rows.push_back(std::move(r));
+    };
+    term(al.angle_random_walk, "angle_random_walk_dpsh", "°/√h", core::rad_to_deg(1.0) * 60.0);
+    term(al.bias_instability, "bias_instability_dph", "°/h", core::radps_to_dph(1.0));
+  }
+  for (auto& r : rows) {
+    nlohmann::json pj = params;
+    pj["samples"] = record.size();
+    r.params_json = pj.dump();
+    if (r.estimator_version.empty()) r.estimator_version = core::TurntableAnalysis::kVersion;
+  }
+  return rows;
+}
+
+std::vector<db::ResultRow> analyse_job(const std::shared_ptr<db::Database>& db, std::int64_t job_id,
+                                       const JobRequest& req, const Station& station) {
+  const std::vector<core::TurntableRow> rows = turntable_rows(db, job_id);
+  if (rows.empty()) throw std::invalid_argument("the record holds no recorded step");
+  const core::TurntableAnalysis a = core::analyze_turntable(rows, site_of(station), turntable_options_of(station));
+  std::vector<db::ResultRow> out = turntable_results(a, req);
+  if (req.has(Item::BiasStability)) {
+    // The static record, read back from the store as recorded (SI, every sample of the step).
+    const std::string item(to_string(Item::BiasStability));
+    const db::StepRepository steps(db);
+    const db::SampleStore store(db);
+    std::vector<core::ImuSample> record;
+    for (const auto& s : steps.for_job(job_id))
+      if (s.item == item && s.kind == "static") {
+        record = store.read_imu(job_id, "terminal.imu", s.t_start_ns, s.t_end_ns);
+        break;
+      }
+    if (record.empty()) throw std::invalid_argument("the record holds no static step for the bias stability");
+    auto more = bias_stability_results(record, a, req.bias_stability);
+    out.insert(out.end(), more.begin(), more.end());
+  }
+  return out;
+}
+
+}  // namespace navcal::server::jobs
