@@ -664,6 +664,10 @@ components:
         started_at: {type: [string, 'null'], format: date-time}
         finished_at: {type: [string, 'null'], format: date-time}
         priority: {type: integer, minimum: 0, maximum: 9}
+        revision:
+          type: integer
+          format: int64
+          description: Raised by every change of the job; of two snapshots of one job, the one with the higher revision is the newer.
         deviations:
           type: array
           description: What the request shortens or leaves out against the specification, in words.

@@ -12,7 +12,7 @@ namespace {
 
 constexpr std::string_view kJobColumns =
     "id, station, state, progress, message, request_json, created_by, created_at_ms, started_at_ms, finished_at_ms,"
-    " priority";
+    " priority, revision";
 
 JobRow read_job(const Statement& st) {
   JobRow j;
@@ -27,6 +27,7 @@ JobRow read_job(const Statement& st) {
   j.started_at_ms = st.col_int(8);
   j.finished_at_ms = st.col_int(9);
   j.priority = static_cast<int>(st.col_int(10));
+  j.revision = st.col_int(11);
   return j;
 }
 
@@ -96,7 +97,7 @@ std::optional<JobRow> JobRepository::claim_next(const std::string& station, cons
   return detail::with_purpose("starting the next queued job of station '" + station + "'",
                               [&]() -> std::optional<JobRow> {
                                 auto st = db_->prepare(
-                                    "UPDATE jobs SET state = 'running', message = ?2,"
+                                    "UPDATE jobs SET revision = revision + 1, state = 'running', message = ?2,"
                                     " started_at_ms = CASE WHEN started_at_ms = 0 THEN ?3 ELSE started_at_ms END,"
                                     " finished_at_ms = 0"
                                     " WHERE id = (SELECT id FROM jobs WHERE station = ?1 AND state = 'queued'"
@@ -115,7 +116,7 @@ bool JobRepository::transition(std::int64_t id, const std::string& from, const s
                                const std::string& message) {
   if (from.empty() || to.empty()) throw DbError("a job transition needs both states");
   const std::string sql =
-      "UPDATE jobs SET state = ?3, message = ?4,"
+      "UPDATE jobs SET revision = revision + 1, state = ?3, message = ?4,"
       " started_at_ms = CASE WHEN ?3 = 'running' AND started_at_ms = 0 THEN ?5 ELSE started_at_ms END,"
       " finished_at_ms = CASE WHEN ?3 IN " + std::string(kFinishedStates) + " THEN ?5"
       "   WHEN ?3 IN ('running', 'queued') THEN 0 ELSE finished_at_ms END"
@@ -143,7 +144,7 @@ void JobRepository::set_state(std::int64_t id, const std::string& state, const s
   // finished_at: when it enters a finished state (kept when the state repeats);
   // cleared when it runs again after being interrupted.
   const std::string sql =
-      "UPDATE jobs SET state = ?2, message = ?3,"
+      "UPDATE jobs SET revision = revision + 1, state = ?2, message = ?3,"
       " started_at_ms = CASE WHEN ?2 = 'running' AND started_at_ms = 0 THEN ?4 ELSE started_at_ms END,"
       " finished_at_ms = CASE"
       "   WHEN ?2 IN " + std::string(kFinishedStates) +
@@ -164,7 +165,7 @@ void JobRepository::set_progress(std::int64_t id, double progress, const std::st
     throw DbError("progress of job " + std::to_string(id) + " must be within 0…1, got " + std::to_string(progress));
   }
   const auto ids = detail::with_purpose("setting the progress of job " + std::to_string(id), [&] {
-    auto st = db_->prepare("UPDATE jobs SET progress = ?2, message = ?3 WHERE id = ?1 RETURNING id");
+    auto st = db_->prepare("UPDATE jobs SET revision = revision + 1, progress = ?2, message = ?3 WHERE id = ?1 RETURNING id");
     st.bind(1, id).bind(2, progress).bind(3, message);
     return returned_ids(st);
   });
@@ -174,7 +175,7 @@ void JobRepository::set_progress(std::int64_t id, double progress, const std::st
 std::vector<std::int64_t> JobRepository::mark_running_interrupted() {
   auto ids = detail::with_purpose("marking jobs left running as interrupted", [&] {
     auto st = db_->prepare(
-        "UPDATE jobs SET state = 'interrupted', finished_at_ms = ?1, message = ?2"
+        "UPDATE jobs SET revision = revision + 1, state = 'interrupted', finished_at_ms = ?1, message = ?2"
         " WHERE state IN ('running', 'awaiting_operator', 'analysing') RETURNING id");
     st.bind(1, detail::now_ms())
         .bind(2, "interrupted: navcal stopped while the job was running; its data so far is kept — resume or close it");

@@ -141,15 +141,17 @@ BEGIN SELECT RAISE(ABORT, 'audit_log is append-only: an entry is never deleted')
 )sql";
 
 // v2. A job's priority (higher first, then first come first served) and the
-// queue index that picks by it.
+// queue index that picks by it; a revision that every change of the row
+// increments, so a client can tell an older snapshot of a job from a newer one.
 constexpr std::string_view kV2 = R"sql(
 ALTER TABLE jobs ADD COLUMN priority INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN revision INTEGER NOT NULL DEFAULT 0;
 CREATE INDEX jobs_queue ON jobs (station, state, priority DESC, id);
 )sql";
 
 constexpr std::array kMigrations = {
     Migration{1, "jobs, steps, IMU record store, results, users/tokens/sessions, settings, audit log", kV1},
-    Migration{2, "job priority and the per-station queue index", kV2},
+    Migration{2, "job priority, the per-station queue index, job revision", kV2},
 };
 
 }  // namespace

@@ -50,6 +50,7 @@ TEST_F(DatabaseTest, VersionOneFileIsMigratedKeepingItsJobs) {
   // Take the file back to v1 as the previous release wrote it.
   db->exec("DROP INDEX jobs_queue");
   db->exec("ALTER TABLE jobs DROP COLUMN priority");
+  db->exec("ALTER TABLE jobs DROP COLUMN revision");
   db->exec("DELETE FROM schema_migrations WHERE version = 2");
   reopen();
   EXPECT_EQ(db->schema_version(), 2);

@@ -159,6 +159,29 @@ TEST_F(JobsTest, TransitionsAreCompareAndSet) {
   EXPECT_THROW(jobs.transition(b, "", "done", ""), DbError);
 }
 
+// Every change of a job row raises its revision, so a client holding two
+// snapshots (a REST reply and a WebSocket event) keeps the newer one.
+TEST_F(JobsTest, EveryChangeRaisesTheRevision) {
+  const auto a = jobs.create("st1", "{}", "a");
+  std::int64_t last = jobs.get(a)->revision;
+  const auto raised = [&] {
+    const auto now = jobs.get(a)->revision;
+    const bool up = now > last;
+    last = now;
+    return up;
+  };
+  ASSERT_TRUE(jobs.claim_next("st1", "started"));
+  EXPECT_TRUE(raised());
+  jobs.set_progress(a, 0.5, "half way");
+  EXPECT_TRUE(raised());
+  EXPECT_TRUE(jobs.transition(a, "running", "done", "finished"));
+  EXPECT_TRUE(raised());
+  EXPECT_FALSE(jobs.transition(a, "running", "failed", "refused"));
+  EXPECT_FALSE(raised()) << "a refused compare-and-set changes nothing";
+  jobs.set_state(a, "interrupted", "");
+  EXPECT_TRUE(raised());
+}
+
 // Many cancels racing one runner over a queue: each job either ran or was
 // cancelled, never both, and no cancelled job was claimed.
 TEST_F(JobsTest, CancelRacingTheRunnerNeverStartsACancelledJob) {

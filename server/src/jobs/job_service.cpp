@@ -59,6 +59,7 @@ json job_json(const db::JobRow& j) {
           {"started_at", iso_time_or_null(j.started_at_ms)},
           {"finished_at", iso_time_or_null(j.finished_at_ms)},
           {"priority", j.priority},
+          {"revision", j.revision},
           {"deviations", deviations}};
 }
 

@@ -35,8 +35,25 @@ function message(e: unknown): string {
   return e instanceof ApiProblem ? e.userMessage : e instanceof Error ? e.message : String(e);
 }
 
+/**
+ * Keep the newer of two snapshots of a job. A REST reply and a WebSocket event
+ * can arrive in either order: the reply to a cancel, read while the job was
+ * still running, may come after the event that says it was cancelled. Every
+ * change of a job raises its `revision`, so an older snapshot never replaces
+ * a newer one.
+ */
+function isOlder(incoming: Job, known: Job | undefined): boolean {
+  return known !== undefined && (known.revision ?? 0) > (incoming.revision ?? 0);
+}
+
+/** Sets each job unless the map holds a newer snapshot of it. */
+function setNewer(byId: Map<number, Job>, list: Job[]): void {
+  for (const j of list) if (!isOlder(j, byId.get(j.id))) byId.set(j.id, j);
+}
+
 export function upsertJob(job: Job): void {
   jobs.update((s) => {
+    if (isOlder(job, s.byId.get(job.id))) return s;
     const byId = new Map(s.byId);
     byId.set(job.id, job);
     return { ...s, byId };
@@ -66,7 +83,7 @@ export async function refreshJobs(): Promise<void> {
     const page = await api.listJobs({ limit: 50 });
     jobs.update((s) => {
       const byId = new Map(s.byId);
-      for (const j of page.jobs) byId.set(j.id, j);
+      setNewer(byId, page.jobs);
       return { ...s, loaded: true, byId, nextCursor: s.loaded && s.nextCursor !== null ? s.nextCursor : page.next_cursor, error: null };
     });
   } catch (e) {
@@ -82,7 +99,7 @@ export async function loadOlderJobs(): Promise<void> {
     const page = await api.listJobs({ limit: 50, cursor: s.nextCursor });
     jobs.update((x) => {
       const byId = new Map(x.byId);
-      for (const j of page.jobs) byId.set(j.id, j);
+      setNewer(byId, page.jobs);
       return { ...x, byId, nextCursor: page.next_cursor, loadingMore: false, error: null };
     });
   } catch (e) {

@@ -27,6 +27,7 @@ struct JobRow {
   std::int64_t started_at_ms = 0;   ///< 0 until started
   std::int64_t finished_at_ms = 0;  ///< 0 until finished
   int priority = 0;                 ///< higher runs first; equal priorities first come first served
+  std::int64_t revision = 0;        ///< incremented by every change of the row (state, progress, message)
 };
 
 class JobRepository {
