@@ -181,6 +181,8 @@ void check_options(const NavCompareOptions& o) {
 
 }  // namespace
 
+const char* to_string(ErrorFrame f) { return f == ErrorFrame::StationCentred ? "station_centred" : "local_level"; }
+
 // ---------------------------------------------------------------------------
 // LocalEnuProjection
 
@@ -212,11 +214,11 @@ Eigen::Vector3d LocalEnuProjection::forward(double lat_rad, double lon_rad, doub
   return R_ecef_enu_ * (ecef_m(lat_rad, lon_rad, height_m, a) - origin_ecef_m_);
 }
 
-Eigen::Vector3d LocalEnuProjection::ecef_m(double lat_rad, double lon_rad, double height_m, Anchor& a) const {
+void LocalEnuProjection::trig(double lat_rad, double lon_rad, Anchor& a, double& sp, double& cp, double& sl,
+                              double& cl) const {
   // Beyond 0.02 rad (≈ 130 km) from the anchor, evaluate exactly and re-anchor;
   // within it, the 9th-order Taylor remainder of sin/cos is < 1e-23.
   constexpr double kMaxDelta = 0.02;
-  double sp, cp, sl, cl;
   const double dlat = lat_rad - a.lat, dlon = lon_rad - a.lon;
   if (!a.valid || !(std::abs(dlat) <= kMaxDelta) || !(std::abs(dlon) <= kMaxDelta)) {
     sp = std::sin(lat_rad);
@@ -247,6 +249,11 @@ Eigen::Vector3d LocalEnuProjection::ecef_m(double lat_rad, double lon_rad, doubl
     sl = a.sin_lon + (a.sin_lon * c2 + a.cos_lon * s2);
     cl = a.cos_lon + (a.cos_lon * c2 - a.sin_lon * s2);
   }
+}
+
+Eigen::Vector3d LocalEnuProjection::ecef_m(double lat_rad, double lon_rad, double height_m, Anchor& a) const {
+  double sp, cp, sl, cl;
+  trig(lat_rad, lon_rad, a, sp, cp, sl, cl);
   double N;
   if (sp == a.sin_lat) {
     N = a.prime_vertical_m;
@@ -258,6 +265,16 @@ Eigen::Vector3d LocalEnuProjection::ecef_m(double lat_rad, double lon_rad, doubl
         (1.0 + u * (-0.5 + u * (3.0 / 8.0 + u * (-5.0 / 16.0 + u * (35.0 / 128.0)))));
   }
   return {(N + height_m) * cp * cl, (N + height_m) * cp * sl, (N * (1.0 - e2_) + height_m) * sp};
+}
+
+Eigen::Matrix3d LocalEnuProjection::R_ecef_enu_at(double lat_rad, double lon_rad, Anchor& a) const {
+  double sp, cp, sl, cl;
+  trig(lat_rad, lon_rad, a, sp, cp, sl, cl);
+  Eigen::Matrix3d R;
+  R << -sl, cl, 0.0,  //
+      -sp * cl, -sp * sl, cp,  //
+      cp * cl, cp * sl, sp;
+  return R;
 }
 
 // ---------------------------------------------------------------------------
@@ -415,7 +432,9 @@ std::size_t align_visit(std::span<const NavEpoch> terminal, std::size_t i0, std:
 
   const LocalEnuProjection* proj = out.position ? &*prep.proj : nullptr;
   if (prep.has_origin) out.origin = prep.origin;
-  LocalEnuProjection::Anchor anchor_term;
+  out.error_frame = o.error_frame;
+  const bool station = o.error_frame == ErrorFrame::StationCentred;
+  LocalEnuProjection::Anchor anchor_term, anchor_ref;
   // Interpolating in ECEF is interpolating in ENU (an affine map); the error is
   // rotated into ENU once: Δp = R·(X_terminal − X_reference).
   auto ref_ecef = [&](std::size_t j) { return prep.ecef_at(j); };
@@ -495,10 +514,16 @@ std::size_t align_visit(std::span<const NavEpoch> terminal, std::size_t i0, std:
     if (out.position) {
       const Eigen::Vector3d Xa = ref_ecef(ja), Xb = ref_ecef(jb);
       const Eigen::Vector3d X_term = proj->ecef_m(te.lat_rad, te.lon_rad, te.height_m, anchor_term);
-      ae.position_error_enu_m = proj->R_ecef_enu() * (X_term - (Xa + f * (Xb - Xa)));
-      if (lever) ae.position_error_enu_m -= C_b_enu * lever_frd;
-      ae.position_error_enu_m -= o.lever_arm_enu_m;
-      if (!pr.velocity && pair_ok) ae.reference_velocity_enu_mps = proj->R_ecef_enu() * (Xb - Xa) / pair_dt;
+      // The local level at the reference position of this epoch (its geodetic
+      // coordinates interpolated as its ECEF position is): the lever arms and
+      // the reference's own velocity are local-level quantities.
+      const Eigen::Matrix3d R_local = proj->R_ecef_enu_at(
+          ra.lat_rad + f * (rb.lat_rad - ra.lat_rad), ra.lon_rad + f * wrap_pi(rb.lon_rad - ra.lon_rad), anchor_ref);
+      Eigen::Vector3d e = R_local * (X_term - (Xa + f * (Xb - Xa)));
+      if (lever) e -= C_b_enu * lever_frd;
+      e -= o.lever_arm_enu_m;
+      ae.position_error_enu_m = station ? Eigen::Vector3d(proj->R_ecef_enu() * (R_local.transpose() * e)) : e;
+      if (!pr.velocity && pair_ok) ae.reference_velocity_enu_mps = R_local * (Xb - Xa) / pair_dt;
     }
     if (pr.velocity) ae.reference_velocity_enu_mps = ra.v_enu_mps + f * (rb.v_enu_mps - ra.v_enu_mps);
     if (out.velocity) {
@@ -751,6 +776,7 @@ class RunAccumulator {
                                   std::to_string(n_));
     NavRunResult r;
     r.epochs = n_;
+    r.error_frame = a.error_frame;
     r.dropped_outside = a.dropped_outside;
     r.dropped_gap = a.dropped_gap;
     r.dropped_no_solution = a.dropped_no_solution;
@@ -1112,6 +1138,7 @@ OutageHold outage_hold(std::span<const NavEpoch> terminal, std::span<const NavEp
   h.cut_detected = !outage.cut_t.has_value();
   h.cut_t = outage.cut_t ? *outage.cut_t : find_outage_cut(terminal);
   const AlignedRecord a = align_records(terminal, reference, options);
+  h.error_frame = a.error_frame;
   if (!a.position)
     throw std::invalid_argument("outage hold: both records must carry position");
   const auto offset_ns = static_cast<GpsTimeNs>(std::llround(options.terminal_time_offset_s * 1e9));

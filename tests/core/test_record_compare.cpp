@@ -55,6 +55,18 @@ NavEpoch make_epoch(GpsTimeNs t, const State& s, const GeographicLib::LocalCarte
   return e;
 }
 
+/// `truth` displaced by d_enu in the local-level ENU frame at the truth's own
+/// position (GeographicLib::LocalCartesian there, independent of the code under test).
+NavEpoch displaced_local(NavEpoch truth, const Eigen::Vector3d& d_enu) {
+  const GeographicLib::LocalCartesian here(rad_to_deg(truth.lat_rad), rad_to_deg(truth.lon_rad), truth.height_m);
+  double lat, lon, h;
+  here.Reverse(d_enu.x(), d_enu.y(), d_enu.z(), lat, lon, h);
+  truth.lat_rad = deg_to_rad(lat);
+  truth.lon_rad = deg_to_rad(lon);
+  truth.height_m = h;
+  return truth;
+}
+
 GeographicLib::LocalCartesian local_cartesian() {
   return GeographicLib::LocalCartesian(rad_to_deg(kOrigin.lat_rad), rad_to_deg(kOrigin.lon_rad), kOrigin.height_m);
 }
@@ -80,18 +92,18 @@ struct TerminalErrors {
 };
 
 /// Terminal at `rate_hz` over [start_s, end_s], tags offset by 2.5 ms from the
-/// truth's so that every epoch is interpolated.
+/// truth's so that every epoch is interpolated; err.dp in the local level of the
+/// true position (the frame the errors are taken in).
 std::vector<NavEpoch> terminal_record(double start_s, double end_s, double rate_hz, const TerminalErrors& err) {
   const auto lc = local_cartesian();
   std::vector<NavEpoch> r;
   for (double t = start_s; t <= end_s + 1e-9; t += 1.0 / rate_hz) {
     State s = trajectory(t + err.shift_s);
-    s.p += err.dp;
     s.v += err.dv;
     s.heading += err.datt.x();
     s.pitch += err.datt.y();
     s.roll += err.datt.z();
-    r.push_back(make_epoch(kT0 + static_cast<GpsTimeNs>(std::llround(t * 1e9)), s, lc));
+    r.push_back(displaced_local(make_epoch(kT0 + static_cast<GpsTimeNs>(std::llround(t * 1e9)), s, lc), err.dp));
   }
   return r;
 }
@@ -405,10 +417,9 @@ TEST(OutageHold, ErrorsAfterTheCut) {
   std::vector<NavEpoch> term;
   for (int k = 0; k <= 950; ++k) {
     const double t = 2.0 + 0.1 * k;
-    State s = trajectory(t);
     const double tau = std::max(0.0, t - cut_s);
-    s.p.x() += 0.5 * a * tau * tau;
-    NavEpoch e = make_epoch(kT0 + static_cast<GpsTimeNs>(std::llround(t * 1e9)), s, lc);
+    NavEpoch e = displaced_local(make_epoch(kT0 + static_cast<GpsTimeNs>(std::llround(t * 1e9)), trajectory(t), lc),
+                                 {0.5 * a * tau * tau, 0.0, 0.0});
     e.solution = t >= cut_s - 1e-9 ? NavSolution::InertialOnly : NavSolution::RtkFixed;
     term.push_back(e);
   }
@@ -473,6 +484,134 @@ TEST(RoadTest, StationFrameAndWarnings) {
   const RoadTestResult enough = road_test(terminal_record(1.0, 150.9, 10.0, err), ref, o);
   EXPECT_EQ(enough.points, 1500u);
   EXPECT_FALSE(enough.few_points_warning);
+}
+
+// ---------------------------------------------------------------------------
+// The frame of the east/north/up split (DESIGN.md, Data): a long straight run.
+
+/// A drive due north at 20 m/s from kOrigin along the meridian, 10 Hz: position
+/// at t [s] (the height constant).
+NavEpoch north_run_epoch(double t_s) {
+  const double speed = 20.0;
+  const double M = 6'335'439.0 / std::pow(1.0 - 0.00669437999014 * std::pow(std::sin(kOrigin.lat_rad), 2), 1.5);
+  NavEpoch e;
+  e.t = kT0 + static_cast<GpsTimeNs>(std::llround(t_s * 1e9));
+  e.lat_rad = kOrigin.lat_rad + speed * t_s / M;
+  e.lon_rad = kOrigin.lon_rad;
+  e.height_m = kOrigin.height_m;
+  e.v_enu_mps = {0.0, speed, 0.0};
+  e.heading_rad = e.pitch_rad = e.roll_rad = 0.0;
+  e.solution = NavSolution::RtkFixed;
+  return e;
+}
+
+/// Truth at 10 Hz over [0, duration] and a terminal at 10 Hz between its epochs
+/// (+0.05 s) with the error `error(t)` in the local level of the truth.
+template <class Error>
+std::pair<std::vector<NavEpoch>, std::vector<NavEpoch>> north_run(double duration_s, Error&& error) {
+  std::vector<NavEpoch> ref, term;
+  for (int k = 0; k <= static_cast<int>(duration_s * 10.0); ++k) ref.push_back(north_run_epoch(0.1 * k));
+  for (int k = 0; k < static_cast<int>(duration_s * 10.0); ++k) {
+    const double t = 0.1 * k + 0.05;
+    term.push_back(displaced_local(north_run_epoch(t), error(t)));
+  }
+  return {ref, term};
+}
+
+// Guards: a pure height error over a 72 km straight run stays vertical at every
+// distance: the vertical error does not change and the horizontal one is zero
+// (in a frame fixed at the start, "up" would tilt by 11 mrad at the end and move
+// 5 cm of the 5 m into the horizontal, which the last check shows).
+TEST(RecordCompareFrame, PureHeightErrorStaysVerticalOverALongRun) {
+  const auto [ref, term] = north_run(3600.0, [](double) { return Eigen::Vector3d(0.0, 0.0, 5.0); });
+  const AlignedRecord a = align_records(term, ref);
+  EXPECT_EQ(a.error_frame, ErrorFrame::LocalLevel);
+  ASSERT_EQ(a.epochs.size(), term.size());
+  double worst_up = 0.0, worst_h = 0.0;
+  for (const auto& e : a.epochs) {
+    worst_up = std::max(worst_up, std::abs(e.position_error_enu_m.z() - 5.0));
+    worst_h = std::max(worst_h, e.position_error_enu_m.head<2>().norm());
+  }
+  EXPECT_LT(worst_up, 1e-6);
+  EXPECT_LT(worst_h, 1e-6);
+  const NavRunResult r = compare_run(term, ref);
+  EXPECT_EQ(r.error_frame, ErrorFrame::LocalLevel);
+  EXPECT_NEAR(r.position.vertical_rms_m, 5.0, 1e-6);
+  EXPECT_NEAR(r.position.up.mean, 5.0, 1e-6);
+  EXPECT_LT(r.position.horizontal_rms_m, 1e-6);
+  EXPECT_LT(r.position.r95_m, 1e-6);
+  EXPECT_NEAR(r.position.deviation_m, 5.0, 1e-6);
+
+  // The station-centred frame, asked for: the same 3-D figure, and the tilt shows.
+  NavCompareOptions station;
+  station.error_frame = ErrorFrame::StationCentred;
+  const AlignedRecord s = align_records(term, ref, station);
+  EXPECT_EQ(s.error_frame, ErrorFrame::StationCentred);
+  const double tilt = 72'000.0 / 6.38e6;
+  EXPECT_NEAR(s.epochs.back().position_error_enu_m.y(), 5.0 * tilt, 5e-3);  // up there leans north
+  const NavRunResult rs = compare_run(term, ref, station);
+  EXPECT_NEAR(rs.position.deviation_m, r.position.deviation_m, 1e-9);
+  EXPECT_GT(rs.position.horizontal_rms_m, 0.02);
+}
+
+// Guards: a pure horizontal error (200 m along track, 50 m across) shows no
+// vertical error anywhere on the run; a frame fixed at the start would show
+// 200 m × 11 mrad ≈ 2.3 m of it as "vertical" at the end.
+TEST(RecordCompareFrame, PureHorizontalErrorShowsNoVertical) {
+  const auto [ref, term] = north_run(3600.0, [](double) { return Eigen::Vector3d(50.0, 200.0, 0.0); });
+  const AlignedRecord a = align_records(term, ref);
+  double worst_up = 0.0;
+  for (const auto& e : a.epochs) worst_up = std::max(worst_up, std::abs(e.position_error_enu_m.z()));
+  EXPECT_LT(worst_up, 1e-6);
+  EXPECT_NEAR(a.epochs.back().position_error_enu_m.x(), 50.0, 1e-6);
+  EXPECT_NEAR(a.epochs.back().position_error_enu_m.y(), 200.0, 1e-6);
+  const NavRunResult r = compare_run(term, ref);
+  EXPECT_LT(r.position.vertical_rms_m, 1e-6);
+  EXPECT_NEAR(r.position.horizontal_rms_m, std::hypot(50.0, 200.0), 1e-6);
+  NavCompareOptions station;
+  station.error_frame = ErrorFrame::StationCentred;
+  const AlignedRecord s = align_records(term, ref, station);
+  EXPECT_GT(std::abs(s.epochs.back().position_error_enu_m.z()), 2.0);
+}
+
+// Guards: the hold error after an hour-long outage on a 72 km drive, with 200 m
+// of horizontal drift and a height error growing to 7.2 m: the vertical hold
+// error is the terminal's height error, 7.2 m (the fixed-origin frame
+// gave 6.3 m here), and the horizontal one the 200 m.
+TEST(RecordCompareFrame, OutageHoldVerticalIsTheHeightError) {
+  const double cut_s = 100.0, hold_s = 3600.0;
+  auto error = [&](double t) {
+    const double tau = std::max(0.0, t - cut_s) / hold_s;
+    return Eigen::Vector3d(0.0, 200.0 * tau * tau, 7.2 * tau);
+  };
+  auto [ref, term] = north_run(cut_s + hold_s + 10.0, error);
+  for (auto& e : term)
+    e.solution = seconds_between(kT0, e.t) >= cut_s ? NavSolution::InertialOnly : NavSolution::RtkFixed;
+  OutageOptions oo;
+  oo.cut_t = kT0 + static_cast<GpsTimeNs>(cut_s * 1e9);
+  oo.after_s = {hold_s};
+  const OutageHold h = outage_hold(term, ref, oo);
+  ASSERT_TRUE(h.hold.at(0).available);
+  EXPECT_EQ(h.error_frame, ErrorFrame::LocalLevel);
+  EXPECT_NEAR(h.hold[0].vertical_m, 7.2, 1e-5);
+  EXPECT_NEAR(h.hold[0].horizontal_m, 200.0, 1e-4);
+  EXPECT_NEAR(h.hold[0].error_3d_m, std::hypot(200.0, 7.2), 1e-4);
+}
+
+// Guards: the road test's (3) is the same in either frame; its split follows
+// the frame asked for (local level by default).
+TEST(RoadTest, FrameOfTheSplit) {
+  const auto [ref, term] = north_run(3000.0, [](double) { return Eigen::Vector3d(0.0, 0.0, 1.0); });
+  RoadTestOptions o;
+  const RoadTestResult local = road_test(term, ref, o);
+  EXPECT_EQ(local.run.error_frame, ErrorFrame::LocalLevel);
+  EXPECT_NEAR(local.run.position.vertical_rms_m, 1.0, 1e-6);
+  EXPECT_LT(local.run.position.horizontal_rms_m, 1e-6);
+  o.compare.error_frame = ErrorFrame::StationCentred;
+  const RoadTestResult station = road_test(term, ref, o);
+  EXPECT_EQ(station.run.error_frame, ErrorFrame::StationCentred);
+  EXPECT_NEAR(station.position_deviation_m, local.position_deviation_m, 1e-9);
+  EXPECT_GT(station.run.position.horizontal_rms_m, 1e-3);
 }
 
 // Guards: every malformed input is refused with a message naming the problem.

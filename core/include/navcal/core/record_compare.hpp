@@ -8,9 +8,15 @@
 // hold error (9).
 //
 // Conventions.
-//  - Errors are terminal − reference, SI and radians: metres in a local ENU frame
-//    with a fixed origin (east, north, up), m/s in ENU, attitude (heading, pitch,
-//    roll) differences wrapped to [−π, π).
+//  - Errors are terminal − reference, SI and radians: metres in ENU, m/s in ENU,
+//    attitude (heading, pitch, roll) differences wrapped to [−π, π). By default
+//    (ErrorFrame::LocalLevel) each epoch's position error is taken in the
+//    local-level ENU frame at the reference position of that epoch, so that "up"
+//    is the local vertical however far the record runs; a frame fixed at a far
+//    origin tilts by distance/R (8 mrad after 50 km) and shows horizontal error
+//    as vertical. ErrorFrame::StationCentred keeps the frame of the origin.
+//    The 3-D figures (1), (3), (9) are the same in either frame (a rotation
+//    keeps the norm); the east/north/up and horizontal/vertical splits are not.
 //  - Both records are on one time scale (GPST, NavEpoch::t). A terminal time tag
 //    t becomes t + terminal_time_offset_s before alignment ("terminal time +
 //    offset = reference time"); TimeOffsetEstimate uses the same sign, so its
@@ -77,10 +83,16 @@ class LocalEnuProjection {
   Eigen::Vector3d ecef_m(double lat_rad, double lon_rad, double height_m, Anchor& anchor) const;
   /// Rotation ECEF → ENU at the origin (rows: east, north, up).
   const Eigen::Matrix3d& R_ecef_enu() const { return R_ecef_enu_; }
+  /// Rotation ECEF → the local-level ENU frame at (lat, lon) (rows: east, north,
+  /// up there), with the trigonometry of forward(); `anchor` as for forward().
+  Eigen::Matrix3d R_ecef_enu_at(double lat_rad, double lon_rad, Anchor& anchor) const;
 
   const EnuOrigin& origin() const { return origin_; }
 
  private:
+  /// sin/cos of (lat, lon) from the anchor's by angle addition (or exactly, re-anchoring).
+  void trig(double lat_rad, double lon_rad, Anchor& anchor, double& sp, double& cp, double& sl, double& cl) const;
+
   EnuOrigin origin_;
   double a_m_ = 0.0;  ///< WGS-84 semi-major axis (GeographicLib)
   double e2_ = 0.0;   ///< first eccentricity squared
@@ -93,6 +105,16 @@ enum class AttitudeInterpolation {
   UnwrappedAngles,  ///< heading and roll on the shorter arc, pitch linearly (default; cheap)
   Slerp,            ///< quaternion slerp of the body attitude, Euler angles taken afterwards
 };
+
+/// The ENU frame the position errors are resolved in (their 3-D size is the same
+/// in both).
+enum class ErrorFrame {
+  LocalLevel,      ///< at the reference position of each epoch: up is the local vertical (default)
+  StationCentred,  ///< fixed at the origin (NavCompareOptions::origin; the road test's station)
+};
+
+/// "local_level", "station_centred".
+const char* to_string(ErrorFrame f);
 
 /// What happens to terminal epochs outside the reference's time span.
 enum class ReferenceSpan {
@@ -135,8 +157,12 @@ struct NavCompareOptions {
   Eigen::Vector3d lever_arm_enu_m = Eigen::Vector3d::Zero();
   /// Added to every terminal time tag before alignment [s].
   double terminal_time_offset_s = 0.0;
-  /// ENU origin; default the first reference epoch that has a position.
+  /// ENU origin; default the first reference epoch that has a position. With
+  /// ErrorFrame::LocalLevel it only anchors the projection (the errors do not
+  /// depend on it).
   std::optional<EnuOrigin> origin;
+  /// The frame of the position errors' east/north/up components.
+  ErrorFrame error_frame = ErrorFrame::LocalLevel;
   /// The time offset is estimated only when the reference velocity varies by at
   /// least this RMS about its mean [m/s] (else a time offset and a constant
   /// position bias are indistinguishable).
@@ -157,7 +183,7 @@ struct NavCompareOptions {
 struct AlignedEpoch {
   GpsTimeNs t = 0;                  ///< terminal time tag + offset (reference time scale)
   std::size_t terminal_index = 0;   ///< index into the terminal record
-  Eigen::Vector3d position_error_enu_m = Eigen::Vector3d::Zero();    ///< ΔE, ΔN, ΔU
+  Eigen::Vector3d position_error_enu_m = Eigen::Vector3d::Zero();    ///< ΔE, ΔN, ΔU (AlignedRecord::error_frame)
   Eigen::Vector3d velocity_error_enu_mps = Eigen::Vector3d::Zero();  ///< Δv_E, Δv_N, Δv_U
   Eigen::Vector3d attitude_error_rad = Eigen::Vector3d::Zero();      ///< Δheading, Δpitch, Δroll, wrapped
   /// Reference velocity at the epoch (recorded, else from the bracketing positions)
@@ -167,6 +193,7 @@ struct AlignedEpoch {
 
 struct AlignedRecord {
   EnuOrigin origin;
+  ErrorFrame error_frame = ErrorFrame::LocalLevel;  ///< of position_error_enu_m
   bool position = false;  ///< both records carry position (errors valid)
   bool velocity = false;
   bool attitude = false;
@@ -267,6 +294,7 @@ struct TimeOffsetEstimate {
 
 struct NavRunResult {
   std::size_t epochs = 0;  ///< aligned epochs n
+  ErrorFrame error_frame = ErrorFrame::LocalLevel;  ///< of the east/north/up and horizontal/vertical figures
   std::size_t dropped_outside = 0, dropped_gap = 0, dropped_no_solution = 0;
   GpsTimeNs first_t = 0, last_t = 0;  ///< span of the aligned epochs (reference time scale)
   bool has_position = false, has_velocity = false, has_attitude = false;
@@ -331,7 +359,7 @@ struct OutageHoldPoint {
   /// False when t_cut + T is not bracketed by aligned epochs (record too short or
   /// a gap); the values are then NaN.
   bool available = false;
-  Eigen::Vector3d error_enu_m = Eigen::Vector3d::Zero();  ///< at t_cut + T
+  Eigen::Vector3d error_enu_m = Eigen::Vector3d::Zero();  ///< at t_cut + T (OutageHold::error_frame)
   double error_3d_m = 0.0;    ///< (9) √(ΔE² + ΔN² + ΔU²) at t_cut + T
   double horizontal_m = 0.0;  ///< √(ΔE² + ΔN²)
   double vertical_m = 0.0;    ///< |ΔU|
@@ -346,6 +374,7 @@ struct OutageHoldPoint {
 
 struct OutageHold {
   GpsTimeNs cut_t = 0;       ///< terminal time scale
+  ErrorFrame error_frame = ErrorFrame::LocalLevel;  ///< of error_enu_m, horizontal_m, vertical_m
   bool cut_detected = false; ///< true when found from the solution flags
   std::vector<OutageHoldPoint> hold;
 };
@@ -360,8 +389,12 @@ OutageHold outage_hold(std::span<const NavEpoch> terminal, std::span<const NavEp
                        const OutageOptions& outage = {}, const NavCompareOptions& options = {});
 
 // ---------------------------------------------------------------------------
-// Road comparison method (§7.2.5.2, §7.2.6 road): formulas (3) and (6) in the
-// station-centred ENU frame, with the draft's suggestions checked.
+// Road comparison method (§7.2.5.2, §7.2.6 road): formulas (3) and (6), with the
+// draft's suggestions checked. (3) is defined on station-centred ENU
+// coordinates; its value, a 3-D distance, is the same in every frame. The
+// east/north/up and horizontal/vertical figures are in compare.error_frame:
+// the local level at each reference epoch by default, the station-centred
+// frame of the specification's coordinates with ErrorFrame::StationCentred.
 
 struct RoadTestOptions {
   NavCompareOptions compare;  ///< its `origin` is ignored: the station is the origin
