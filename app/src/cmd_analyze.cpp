@@ -21,6 +21,7 @@
 #include "navcal/core/record_compare.hpp"
 #include "navcal/core/turntable_analysis.hpp"
 #include "navcal/core/units.hpp"
+#include "navcal/drivers/formats/time_tags.hpp"
 #include "navcal/drivers/formats/turntable_record.hpp"
 
 namespace navcal::cli {
@@ -444,10 +445,12 @@ int analyze_allan(int argc, char** argv) {
 struct NavFile {
   std::string path;
   drivers::formats::ParsedRecord record;
+  long sbg_week = 0;            ///< the GPS week of an sbgCenter export
+  std::string sbg_week_source;  ///< where that came from: "--sbg-week", the other record's path, or "none"
 };
 
 NavFile read_nav(const std::string& path, drivers::formats::Format format, const drivers::formats::ReadOptions& opt) {
-  NavFile f{path, read_record_file(path, format, opt)};
+  NavFile f{path, read_record_file(path, format, opt), opt.sbg_gps_week, "none"};
   if (f.record.nav.empty())
     throw InputError(path + ": no navigation epochs (" + std::string(drivers::formats::to_string(f.record.format)) +
                      " record with " + std::to_string(f.record.imu.size()) + " IMU samples, " +
@@ -458,6 +461,40 @@ NavFile read_nav(const std::string& path, drivers::formats::Format format, const
     std::cerr << std::endl;
   }
   return f;
+}
+
+/// "week W TOW S" of a time tag, for messages.
+std::string week_tow_text(core::GpsTimeNs t) {
+  const auto w = core::week_tow_from_gps_time(t);
+  return "week " + std::to_string(w.week) + " TOW " + plain(w.tow_s, 10) + " s";
+}
+
+/// An sbgCenter export carries GPS seconds of week without the week (it is read
+/// with week 0, or the --sbg-week given). Unless --sbg-week was given, it takes
+/// the week of the record it is compared with, when that one carries it: the
+/// week that puts the two spans over each other. Refuses when none does.
+void take_sbg_week(NavFile& sbg, const NavFile& other, bool week_given) {
+  if (sbg.record.format != drivers::formats::Format::Sbg || sbg.sbg_week_source != "none") return;
+  if (week_given) {
+    sbg.sbg_week_source = "--sbg-week";
+    return;
+  }
+  if (other.record.format == drivers::formats::Format::Sbg || other.record.nav.empty()) return;
+  auto& nav = sbg.record.nav;
+  const core::GpsTimeNs a = nav.front().t, b = nav.back().t;
+  const core::GpsTimeNs c = other.record.nav.front().t, d = other.record.nav.back().t;
+  const auto week = drivers::formats::week_overlapping(a, b, c, d);
+  if (!week)
+    throw InputError(sbg.path + ": an sbgCenter export carries GPS seconds of week without the week (here " + plain(core::seconds_between(0, a), 10) +
+                     " … " + plain(core::seconds_between(0, b), 10) + " s), and no GPS week puts them over the span of " + other.path +
+                     " (" + week_tow_text(c) + " … " + week_tow_text(d) +
+                     "): check that both records are of the same run, or give the week with --sbg-week WEEK");
+  const core::GpsTimeNs shift = static_cast<core::GpsTimeNs>(*week) * core::kSecondsPerWeek * core::kNsPerSecond;
+  for (auto& e : nav) e.t += shift;
+  sbg.sbg_week = *week;
+  sbg.sbg_week_source = other.path;
+  std::cerr << "navcal: " << sbg.path << ": GPS week " << *week << " taken from " << other.path
+            << " (an sbgCenter export has no week; --sbg-week sets it)" << std::endl;
 }
 
 json stats_json(const core::AxisStats& s, double scale) {
@@ -529,12 +566,21 @@ std::vector<std::string> with_uncertainty_flags(std::vector<std::string> own) {
   return own;
 }
 
+/// j[key] = {gps_week, from} for an sbgCenter export: the week its time tags
+/// were given and where it came from ("--sbg-week", the other record, "none").
+void put_sbg_week(json& j, const std::string& key, const NavFile& f) {
+  if (f.record.format != drivers::formats::Format::Sbg) return;
+  j[key] = {{"gps_week", f.sbg_week}, {"from", f.sbg_week_source}};
+}
+
 json run_json(const core::NavRunResult& r, const NavFile& f) {
   json j;
   j["terminal"] = f.path;
   j["format"] = std::string(drivers::formats::to_string(f.record.format));
   j["epochs"] = r.epochs;
   j["rejected_lines"] = f.record.stats.rejected_total();
+  put_sbg_week(j, "sbg_week", f);
+  j["error_frame"] = core::to_string(r.error_frame);
   j["dropped"] = {{"outside_reference", r.dropped_outside}, {"reference_gap", r.dropped_gap}, {"no_solution", r.dropped_no_solution}};
   const auto a = core::week_tow_from_gps_time(r.first_t), b = core::week_tow_from_gps_time(r.last_t);
   j["span"] = {{"first_gps_week", a.week}, {"first_tow_s", a.tow_s}, {"last_gps_week", b.week}, {"last_tow_s", b.tow_s}};
@@ -572,6 +618,12 @@ json run_json(const core::NavRunResult& r, const NavFile& f) {
   return j;
 }
 
+/// Which ENU frame the figures are in, for a reader.
+const char* frame_text(core::ErrorFrame f) {
+  return f == core::ErrorFrame::StationCentred ? "the station-centred ENU frame (fixed at the station)"
+                                               : "the local-level ENU frame at each epoch's reference position";
+}
+
 void run_table(std::ostream& os, const core::NavRunResult& r, const NavFile& f) {
   os << f.path << " (" << drivers::formats::to_string(f.record.format) << "): " << r.epochs << " epochs aligned, "
      << f.record.stats.rejected_total() << " rejected lines";
@@ -599,7 +651,8 @@ void run_table(std::ostream& os, const core::NavRunResult& r, const NavFile& f) 
   }
   t.row({"time offset", r.time_offset.observable ? plain(r.time_offset.offset_s, 4) + " ± " + plain(r.time_offset.u_s, 2) : "not observable",
          "", "", "", "s"});
-  os << t.str() << "(total: value ± U with its coverage factor; per axis: mean ± std of terminal − reference)\n";
+  os << t.str() << "(total: value ± U with its coverage factor; per axis: mean ± std of terminal − reference; position east/north/up, "
+                    "horizontal and vertical in " << frame_text(r.error_frame) << ")\n";
 }
 
 drivers::formats::ReadOptions read_options(Flags& f) {
@@ -624,10 +677,14 @@ int analyze_nav(int argc, char** argv) {
   if (terminals.empty()) throw UsageError("analyze nav needs at least one --terminal FILE");
   const auto format = f.count("--format") ? parse_format_flag("--format", f["--format"]) : drivers::formats::Format::Auto;
   const auto opt = read_options(f);
-  const NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
+  const bool week_given = f.count("--sbg-week") > 0;
+  NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
 
   std::vector<NavFile> files;
   for (const auto& path : terminals) files.push_back(read_nav(path, format, opt));
+  // An sbgCenter record takes its week from the other side (the truth from the first terminal that has one).
+  for (const auto& t : files) take_sbg_week(truth, t, week_given);
+  for (auto& t : files) take_sbg_week(t, truth, week_given);
   // All runs at once: the truth is checked and projected once, the runs share the cores.
   std::vector<std::span<const core::NavEpoch>> spans;
   for (const auto& t : files) spans.emplace_back(t.record.nav);
@@ -650,6 +707,7 @@ int analyze_nav(int argc, char** argv) {
   for (std::size_t i = 0; i < runs.size(); ++i) jruns.push_back(run_json(runs[i], files[i]));
   json j;
   j["truth"] = truth.path;
+  put_sbg_week(j, "truth_sbg_week", truth);
   j["runs"] = jruns;
   std::optional<core::NavPrecision> prec;
   if (runs.size() >= 2) {
@@ -705,8 +763,11 @@ int analyze_outage(int argc, char** argv) {
       if (!(a > 0)) throw UsageError("--at needs hold times > 0 s, e.g. 60,600,3600");
   }
   const auto opt = read_options(f);
-  const NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
-  const NavFile term = read_nav(f["--terminal"], format, opt);
+  const bool week_given = f.count("--sbg-week") > 0;
+  NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
+  NavFile term = read_nav(f["--terminal"], format, opt);
+  take_sbg_week(truth, term, week_given);
+  take_sbg_week(term, truth, week_given);
   if (f.count("--cut-tow")) {
     const double tow = parse_double("--cut-tow", f["--cut-tow"]);
     if (!(tow >= 0 && tow < 604800)) throw UsageError("--cut-tow must be a GPS time of week within [0, 604800) s");
@@ -724,7 +785,10 @@ int analyze_outage(int argc, char** argv) {
   }
   const auto cut = core::week_tow_from_gps_time(h.cut_t);
   json j = {{"truth", truth.path}, {"terminal", term.path}, {"cut_tow_s", cut.tow_s}, {"cut_gps_week", cut.week},
-            {"cut_detected", h.cut_detected}, {"rejected_lines", term.record.stats.rejected_total()}};
+            {"cut_detected", h.cut_detected}, {"rejected_lines", term.record.stats.rejected_total()},
+            {"error_frame", core::to_string(h.error_frame)}};
+  put_sbg_week(j, "truth_sbg_week", truth);
+  put_sbg_week(j, "sbg_week", term);
   json hold = json::array();
   for (const auto& p : h.hold) {
     json e = {{"after_s", p.after_s}, {"available", p.available}, {"epochs", p.epochs}};
@@ -752,14 +816,14 @@ int analyze_outage(int argc, char** argv) {
     if (!p.available) t.row({plain(p.after_s), "— (record does not reach it)", "", "", "", ""});
     else t.row({plain(p.after_s), value_text(p.error_3d_m, p.budget, 1.0), plain(p.horizontal_m, 5), plain(p.vertical_m, 5), plain(p.rms_3d_m, 5), plain(p.max_3d_m, 5)});
   }
-  std::cout << t.str();
+  std::cout << t.str() << "(horizontal and vertical in " << frame_text(h.error_frame) << ")\n";
   return 0;
 }
 
 int analyze_road(int argc, char** argv) {
   auto f = parse_flags(argc, argv, 3,
                        with_uncertainty_flags({"--reference", "--terminal", "--format", "--reference-format", "--lever-arm",
-                                               "--lever-arm-body", "--sbg-week", "--leap-seconds"}),
+                                               "--lever-arm-body", "--sbg-week", "--leap-seconds", "--error-frame"}),
                        {"--json"});
   if (!f.count("--reference")) throw UsageError("analyze road needs --reference REF");
   if (!f.count("--terminal")) throw UsageError("analyze road needs --terminal DUT");
@@ -767,6 +831,12 @@ int analyze_road(int argc, char** argv) {
   const auto ref_format = f.count("--reference-format") ? parse_format_flag("--reference-format", f["--reference-format"]) : drivers::formats::Format::Auto;
   core::RoadTestOptions ro;
   read_uncertainty_flags(f, ro.compare);
+  if (f.count("--error-frame")) {
+    const std::string fr = f["--error-frame"];
+    if (fr == "local") ro.compare.error_frame = core::ErrorFrame::LocalLevel;
+    else if (fr == "station") ro.compare.error_frame = core::ErrorFrame::StationCentred;
+    else throw UsageError("--error-frame must be local (the local level at each reference epoch) or station (fixed at the station)");
+  }
   if (f.count("--lever-arm")) {
     const auto l = parse_double_list("--lever-arm", f["--lever-arm"]);
     if (l.size() != 3) throw UsageError("--lever-arm needs three numbers E,N,U in metres, e.g. 0.5,0,1.2");
@@ -778,8 +848,11 @@ int analyze_road(int argc, char** argv) {
     ro.compare.lever_arm_b_m = {l[0], l[1], l[2]};
   }
   const auto opt = read_options(f);
-  const NavFile ref = read_nav(f["--reference"], ref_format, opt);
-  const NavFile dut = read_nav(f["--terminal"], format, opt);
+  const bool week_given = f.count("--sbg-week") > 0;
+  NavFile ref = read_nav(f["--reference"], ref_format, opt);
+  NavFile dut = read_nav(f["--terminal"], format, opt);
+  take_sbg_week(ref, dut, week_given);
+  take_sbg_week(dut, ref, week_given);
   core::RoadTestResult r;
   try {
     r = core::road_test(dut.record.nav, ref.record.nav, ro);
@@ -788,6 +861,7 @@ int analyze_road(int argc, char** argv) {
   }
   json j = run_json(r.run, dut);
   j["reference"] = ref.path;
+  put_sbg_week(j, "reference_sbg_week", ref);
   j["station"] = {{"lat_deg", core::rad_to_deg(r.station.lat_rad)}, {"lon_deg", core::rad_to_deg(r.station.lon_rad)}, {"height_m", r.station.height_m}};
   j["points"] = r.points;
   if (r.run.has_position) {
@@ -819,7 +893,8 @@ int analyze_road(int argc, char** argv) {
             << r.points << " points, mean speed " << plain(r.mean_speed_mps, 4) << " m/s\n";
   run_table(std::cout, r.run, dut);
   if (r.run.has_position)
-    std::cout << "position deviation (3): " << value_text(r.position_deviation_m, r.run.position.budget, 1.0) << " m\n";
+    std::cout << "position deviation (3): " << value_text(r.position_deviation_m, r.run.position.budget, 1.0)
+              << " m (a 3-D distance: the same in the station-centred frame of §7.2.5.2 as in any other)\n";
   if (r.run.has_attitude)
     std::cout << "attitude deviation (6): " << value_text(r.attitude_deviation_rad, r.run.attitude.budget, core::rad_to_deg(1.0))
               << " °\n";

@@ -91,19 +91,29 @@ Usage:
       bias_stability in the column's unit).
   navcal analyze nav --truth T.csv --terminal R1 [--terminal R2 …]
                      [--format auto|gpfpd|inspvax|sbg|nmea|csv] [--sbg-week W] [U…] [--json]
-      Terminal vs truth: runs[] {epochs, rejected_lines, position, velocity,
-      attitude, time_offset_s}; precision {position_m, velocity_mps,
+      Terminal vs truth: runs[] {epochs, rejected_lines, error_frame, position,
+      velocity, attitude, time_offset_s}; precision {position_m, velocity_mps,
       attitude_deg} with two or more terminals. Each deviation and precision
-      comes with *_U_<unit>, *_k and *_budget (the components).
+      comes with *_U_<unit>, *_k and *_budget (the components). Position errors
+      are split into east/north/up (and horizontal/vertical) in the local-level
+      ENU frame at each epoch's reference position (error_frame "local_level").
+      An sbgCenter export has GPS seconds of week only: it takes the GPS week of
+      the record it is compared with (the week that puts the two spans over each
+      other; refused, naming both spans, when none does), or --sbg-week W.
   navcal analyze outage --truth T.csv --terminal R [--cut-tow S] [--at 60,600,3600]
-                        [--format …] [U…] [--json]
+                        [--format …] [--sbg-week W] [U…] [--json]
       Hold after a GNSS cut (found from the inertial-only status when not given):
       cut_tow_s, hold[] {after_s, error_3d_m, horizontal_m, vertical_m, rms_3d_m,
-      max_3d_m, error_3d_U_m, error_3d_k}.
+      max_3d_m, error_3d_U_m, error_3d_k}; horizontal and vertical in the local
+      level at the reference position of t_cut + T.
   navcal analyze road --reference REF --terminal DUT [--lever-arm E,N,U]
-                      [--lever-arm-body X,Y,Z] [--format …] [--reference-format …] [U…] [--json]
-      Road test in the station-centred ENU frame: formulas (3) and (6), the run
-      fields of `nav`, and a warning under 1200 aligned points. Lever arms [m]: the
+                      [--lever-arm-body X,Y,Z] [--format …] [--reference-format …]
+                      [--sbg-week W] [--error-frame local|station] [U…] [--json]
+      Road test: formulas (3) and (6), the run fields of `nav`, and a warning
+      under 1200 aligned points. (3) is a 3-D distance, the same in the
+      station-centred frame of §7.2.5.2 as in any other; the east/north/up and
+      horizontal/vertical split is in the local level at each reference epoch,
+      or fixed at the station with --error-frame station. Lever arms [m]: the
       terminal's output point relative to the reference's, as a fixed E,N,U
       offset (--lever-arm) and/or in the reference's body axes (forward, left,
       up; --lever-arm-body, turned with the reference attitude).

@@ -618,6 +618,80 @@ TEST_F(CliNav, GpfpdStatusMapFromTheCommandLine) {
   }
 }
 
+/// The truth as an sbgCenter text export (Appendix D): GPS seconds of week only,
+/// `tow_shift` added to them; roll, pitch, yaw, latitude, longitude, altitude.
+std::string sbg_export(const std::vector<std::vector<std::string>>& truth, double tow_shift = 0.0) {
+  std::string s = "# Exporter with the sbgCenter application\n"
+                  "GPS Time (S)\tRoll\tPitch\tYaw\tLatitude\tLongitude\tAltitude MSL (m)\n";
+  for (std::size_t i = 1; i < truth.size(); ++i) {
+    const auto& r = truth[i];
+    char line[256];
+    std::snprintf(line, sizeof line, "%.3f\t%.4f\t%.4f\t%.4f\t%.9f\t%.9f\t%.3f\n", std::stod(r[1]) + tow_shift,
+                  std::stod(r[10]), std::stod(r[9]), std::stod(r[8]), std::stod(r[2]), std::stod(r[3]), std::stod(r[4]));
+    s += line;
+  }
+  return s;
+}
+
+// Guards the sbgCenter week: a road test with an sbgCenter reference (seconds of
+// week, no week) and a $GPFPD terminal (week 2300) takes the week from the
+// terminal and compares (this failed with "the reference … does not cover the
+// terminal's span"); --sbg-week still sets it; records that no week can put over
+// each other are refused naming both spans and --sbg-week.
+TEST_F(CliNav, RoadSbgReferenceTakesTheWeekOfTheTerminal) {
+  write("ref.txt", sbg_export(truth));
+  std::string rec;
+  for (std::size_t i = 1; i < truth.size(); ++i) rec += gpfpd(truth[i], 0.3, "04");
+  write("dut.txt", rec);
+  const std::string base = "analyze road --reference " + path("ref.txt") + " --terminal " + path("dut.txt");
+  const Result r = run(base + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json j = r.j();
+  EXPECT_EQ(j["reference_sbg_week"]["gps_week"], 2300);
+  EXPECT_EQ(j["reference_sbg_week"]["from"], path("dut.txt"));
+  EXPECT_EQ(j["points"], truth.size() - 1);
+  EXPECT_NEAR(j["position_deviation_m"].get<double>(), 0.3, 0.01);
+  EXPECT_NEAR(j["position"]["up"]["mean"].get<double>(), 0.3, 0.01);
+  EXPECT_EQ(j["error_frame"], "local_level");
+  EXPECT_NE(r.err.find("GPS week 2300 taken from"), std::string::npos) << r.err;
+
+  // The other way round (an sbgCenter terminal against a navcal CSV truth), nav and outage alike.
+  const Result nav = run("analyze nav --truth " + path("truth.csv") + " --terminal " + path("ref.txt") + " --json");
+  ASSERT_EQ(nav.status, 0) << nav.err;
+  EXPECT_EQ(nav.j()["runs"][0]["sbg_week"]["gps_week"], 2300);
+  EXPECT_LT(nav.j()["runs"][0]["position"]["deviation_m"].get<double>(), 0.01);
+
+  // --sbg-week wins: the right week compares, a wrong one does not cover the terminal.
+  const Result given = run(base + " --sbg-week 2300 --json");
+  ASSERT_EQ(given.status, 0) << given.err;
+  EXPECT_EQ(given.j()["reference_sbg_week"]["from"], "--sbg-week");
+  const Result wrong = run(base + " --sbg-week 2299 --json");
+  EXPECT_EQ(wrong.status, 2);
+  EXPECT_NE(wrong.err.find("does not cover"), std::string::npos) << wrong.err;
+
+  // Seconds of week that no week puts over the terminal's span: refused, both spans named.
+  write("far.txt", sbg_export(truth, 300000.0));
+  const Result far = run("analyze road --reference " + path("far.txt") + " --terminal " + path("dut.txt") + " --json");
+  EXPECT_EQ(far.status, 2);
+  EXPECT_NE(far.err.find("far.txt"), std::string::npos) << far.err;
+  EXPECT_NE(far.err.find("dut.txt"), std::string::npos) << far.err;
+  EXPECT_NE(far.err.find("week 2300 TOW 100000"), std::string::npos) << far.err;
+  EXPECT_NE(far.err.find("400000"), std::string::npos) << far.err;
+  EXPECT_NE(far.err.find("--sbg-week"), std::string::npos) << far.err;
+}
+
+// Guards the help: --sbg-week is listed for nav, outage and road.
+TEST_F(Cli, HelpListsSbgWeekForNavOutageAndRoad) {
+  const Result h = run("help");
+  ASSERT_EQ(h.status, 0);
+  for (const char* cmd : {"navcal analyze nav ", "navcal analyze outage ", "navcal analyze road "}) {
+    const std::size_t at = h.out.find(cmd);
+    ASSERT_NE(at, std::string::npos) << cmd;
+    const std::size_t next = h.out.find("navcal ", at + 8);
+    EXPECT_NE(h.out.substr(at, next - at).find("--sbg-week"), std::string::npos) << cmd;
+  }
+}
+
 // ──────────────────────────── convert ────────────────────────────
 
 // Guards the round trip: navcal CSV → convert → the same bytes; and a record in

@@ -122,3 +122,18 @@ TEST(FormatsTime, NmeaAndIsoDates) {
   EXPECT_FALSE(parse_iso_date("2023-02-29"));
   EXPECT_FALSE(parse_iso_date("2024/02/29"));
 }
+
+// Guards the week of a seconds-of-week record (sbgCenter) taken from the record
+// it is compared with: the overlapping week, the nearer one when a span reaches
+// into the next week, and none when the spans cannot meet.
+TEST(FormatsTime, WeekOverlapping) {
+  constexpr core::GpsTimeNs s = core::kNsPerSecond, W = core::kSecondsPerWeek * s;
+  // 100 s at TOW 100000 against week 2300 TOW 99990 … 100200.
+  EXPECT_EQ(week_overlapping(100000 * s, 100100 * s, 2300 * W + 99990 * s, 2300 * W + 100200 * s), 2300);
+  // A tow record ending just after the week's start overlaps the next week most.
+  EXPECT_EQ(week_overlapping(604700 * s, 604799 * s, 2301 * W - 10 * s, 2301 * W + 50 * s), 2300);
+  EXPECT_EQ(week_overlapping(0, 60 * s, 2301 * W - 10 * s, 2301 * W + 50 * s), 2301);
+  // Half a week apart: no week makes them meet.
+  EXPECT_EQ(week_overlapping(400000 * s, 400100 * s, 2300 * W + 100000 * s, 2300 * W + 100100 * s), std::nullopt);
+  EXPECT_EQ(week_overlapping(10 * s, 5 * s, 0, W), std::nullopt);
+}

@@ -1,5 +1,6 @@
 #include "navcal/drivers/formats/time_tags.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <limits>
 
@@ -89,6 +90,29 @@ long resolve_week_rollover(long week, long reference_week) {
   // week + 1024·k nearest to the reference week.
   const long k = (reference_week - week + 512) / 1024;
   return k > 0 ? week + 1024 * k : week;
+}
+
+std::optional<long> week_overlapping(core::GpsTimeNs tow_first, core::GpsTimeNs tow_last, core::GpsTimeNs other_first,
+                                     core::GpsTimeNs other_last) {
+  constexpr core::GpsTimeNs W = core::kSecondsPerWeek * core::kNsPerSecond;
+  if (tow_first > tow_last || other_first > other_last) return std::nullopt;
+  // Weeks w with tow_first + w·W ≤ other_last and tow_last + w·W ≥ other_first.
+  auto floor_div = [](core::GpsTimeNs a, core::GpsTimeNs b) { return a / b - (a % b != 0 && a < 0 ? 1 : 0); };
+  const long lo = std::max<long>(0, static_cast<long>(-floor_div(tow_last - other_first, W)));
+  const long hi = std::min<long>(kMaxGpsWeek, static_cast<long>(floor_div(other_last - tow_first, W)));
+  if (lo > hi) return std::nullopt;
+  const long near = static_cast<long>(floor_div(other_first, W));
+  std::optional<long> best;
+  core::GpsTimeNs best_overlap = -1;
+  for (long w = lo; w <= hi; ++w) {
+    const core::GpsTimeNs shift = static_cast<core::GpsTimeNs>(w) * W;
+    const core::GpsTimeNs overlap = std::min(tow_last + shift, other_last) - std::max(tow_first + shift, other_first);
+    if (overlap > best_overlap || (overlap == best_overlap && std::labs(w - near) < std::labs(*best - near))) {
+      best = w;
+      best_overlap = overlap;
+    }
+  }
+  return best;
 }
 
 bool parse_time_of_day(std::string_view f, std::int64_t& ns_of_day) {

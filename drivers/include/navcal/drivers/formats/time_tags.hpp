@@ -61,6 +61,15 @@ std::optional<core::GpsTimeNs> gps_time_from_week_tow_ns(long week, std::int64_t
 /// `reference_week`. Weeks ≥ 1024 are returned unchanged.
 long resolve_week_rollover(long week, long reference_week);
 
+/// The GPS week of a record tagged with seconds of week only (an sbgCenter
+/// export, read with week 0, so that its tags are seconds of week), taken from
+/// a record on full GPS time that it is compared with: the week W for which
+/// [tow_first, tow_last] + W weeks overlaps [other_first, other_last] most (the
+/// week nearest the other record's first when several overlap as much).
+/// nullopt when no week 0…kMaxGpsWeek makes the spans overlap.
+std::optional<long> week_overlapping(core::GpsTimeNs tow_first, core::GpsTimeNs tow_last, core::GpsTimeNs other_first,
+                                     core::GpsTimeNs other_last);
+
 /// "hhmmss" or "hhmmss.s…" (NMEA time of day) → ns of day; hh 0–23, mm 0–59,
 /// ss 0–60 (60: leap second). False for anything else.
 bool parse_time_of_day(std::string_view field, std::int64_t& ns_of_day);
