@@ -97,7 +97,8 @@ TEST(RecordReader, GpfpdWithGarbageAndBrokenLines) {
   EXPECT_EQ(r.stats.rejected_for(ParseError::NoChecksum), 1u);
   EXPECT_EQ(r.stats.rejected_for(ParseError::OutOfRange), 1u);
   EXPECT_EQ(r.stats.rejected_for(ParseError::Overlong), 1u);
-  EXPECT_EQ(r.stats.rejected_total(), 4u);
+  EXPECT_EQ(r.stats.rejected_for(ParseError::Cut), 1u);  // line 10's first sentence
+  EXPECT_EQ(r.stats.rejected_total(), 5u);
   EXPECT_EQ(r.stats.ignored, 1u);
   EXPECT_EQ(r.stats.accepted, 5u);
   EXPECT_GT(r.stats.skipped_bytes, 0u);
@@ -110,6 +111,50 @@ TEST(RecordReader, GpfpdWithGarbageAndBrokenLines) {
   EXPECT_EQ(r.diagnostics[2].field, 6);
   EXPECT_EQ(r.diagnostics[2].text(), "line 6, field 6 (latitude): field value out of range");
   EXPECT_NE(r.summary().find("checksum mismatch: 1"), std::string::npos) << r.summary();
+}
+
+// Guards the count of lines damaged by binary bytes (a noisy serial link): each
+// damaged line of a known sentence is rejected once, with its reason, never
+// "ignored" — whether the bytes hold a '#' (the framer cuts the line there and
+// its tail looks like a NovAtel log), a '$', a line feed, or none of these.
+// Before, the '#' case counted as ignored and three damaged lines as two.
+TEST(RecordReader, LinesDamagedByBinaryBytesAreRejectedOnceEach) {
+  const auto damage = [](std::string line, std::size_t at, std::string_view bytes) {
+    return line.replace(at, bytes.size(), bytes);
+  };
+  std::string data;
+  for (int k = 0; k < 10; ++k) {
+    std::string line = gpfpd_at(2168, 370484.0 + k);
+    if (k == 2) line = damage(line, 25, std::string_view("\xff#\x11", 3));   // '#' among the bytes
+    if (k == 4) line = damage(line, 30, std::string_view("\x01$\x87\x00", 4));  // '$' among them
+    if (k == 6) line = damage(line, 40, std::string_view("\x0a\x9c", 2));    // a line feed among them
+    if (k == 8) line = damage(line, 20, std::string_view("\xff\xfe\x80", 3));  // high bytes only
+    data += line;
+  }
+  const ParsedRecord r = read_record(data, Format::Gpfpd);
+  EXPECT_EQ(r.nav.size(), 6u);
+  EXPECT_EQ(r.stats.rejected_total(), 4u) << r.summary();
+  EXPECT_EQ(r.stats.ignored, 0u) << r.summary();
+  EXPECT_EQ(r.stats.rejected_for(ParseError::Cut), 2u);
+  EXPECT_EQ(r.stats.rejected_for(ParseError::NoChecksum), 1u);
+  EXPECT_EQ(r.stats.rejected_for(ParseError::Binary), 1u);
+  ASSERT_EQ(r.diagnostics.size(), 4u);
+  EXPECT_EQ(r.diagnostics[0].line, 3u);
+  EXPECT_EQ(r.diagnostics[0].text(), "line 3: damaged line: cut short by a '$' or '#' among its bytes");
+  EXPECT_EQ(r.diagnostics[1].line, 5u);
+  EXPECT_EQ(r.diagnostics[2].line, 7u);
+  EXPECT_EQ(r.diagnostics[3].line, 10u);  // the line feed made line 7 two physical lines
+  EXPECT_EQ(r.diagnostics[3].error, ParseError::Binary);
+
+  // The same in a NovAtel log, with a '$' among the bytes, and one good log
+  // whose terminator was lost before the next (the cut one is the damaged one).
+  std::string nov = kInspvax + "\r\n" + damage(kInspvax, 60, std::string_view("\x80$\x05", 3)) + "\r\n" +
+                    kInspvax.substr(0, 70) + kInspvax + "\r\n";
+  const ParsedRecord n = read_record(nov, Format::Inspvax);
+  EXPECT_EQ(n.stats.rejected_total(), 2u) << n.summary();
+  EXPECT_EQ(n.stats.rejected_for(ParseError::Cut), 2u);
+  EXPECT_EQ(n.stats.ignored, 0u);
+  EXPECT_EQ(n.stats.accepted, 2u);
 }
 
 TEST(RecordReader, TerminatorsCrLfCrlfAndLineNumbers) {

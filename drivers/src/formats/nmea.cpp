@@ -89,6 +89,8 @@ std::string_view to_string(ParseError e) {
     case ParseError::BadHeader: return "header row lacks a required column";
     case ParseError::Unsupported: return "message cannot be converted with the given options";
     case ParseError::Overlong: return "line longer than the length cap";
+    case ParseError::Binary: return "damaged line: bytes that are not printable text";
+    case ParseError::Cut: return "damaged line: cut short by a '$' or '#' among its bytes";
   }
   return "unknown parse error";
 }

@@ -1,6 +1,7 @@
 #include "navcal/drivers/formats/record_reader.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <istream>
 #include <string>
 
@@ -23,6 +24,26 @@ bool looks_like_novatel(std::string_view line) {
   std::size_t i = hash + 1;
   while (i < line.size() && is_upper_alnum(line[i])) ++i;
   return i - hash >= 4 && i < line.size() && line[i] == ',' && line[i - 1] == 'A' && line.find(';', i) != std::string_view::npos;
+}
+
+/// True when the line holds a byte outside printable ASCII (0x20 … 0x7E): no
+/// NMEA sentence or NovAtel ASCII log does, so such a line is a damaged one.
+/// Eight bytes at a time: a byte < 0x20 or ≥ 0x7F sets its high bit in
+/// (w − 0x20…) | (w + 0x01…) | w (carries between bytes only ever come from a
+/// byte that is itself flagged).
+bool has_binary_bytes(std::string_view line) {
+  constexpr std::uint64_t kOnes = 0x0101010101010101ULL, kHigh = 0x8080808080808080ULL;
+  std::size_t i = 0;
+  for (; i + 8 <= line.size(); i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, line.data() + i, 8);
+    if (((w - kOnes * 0x20) | (w + kOnes) | w) & kHigh) break;
+  }
+  for (; i < line.size(); ++i) {
+    const auto c = static_cast<unsigned char>(line[i]);
+    if (c < 0x20 || c >= 0x7F) return true;
+  }
+  return false;
 }
 
 NmeaSentence dollar_sentence(std::string_view line) {
@@ -194,7 +215,13 @@ struct RecordReader::Impl {
     return t + static_cast<core::GpsTimeNs>(full - week) * kWeekNs;
   }
 
+  std::uint64_t last_rejected_line = 0;  // physical line of the last rejection
+
+  /// Counts a rejected line once per physical line: a line cut short and the
+  /// damaged tail that follows it on the same line are one damaged line.
   void reject(const LineFault& f) {
+    if (framer.line_number() == last_rejected_line && last_rejected_line != 0) return;
+    last_rejected_line = framer.line_number();
     ++out.stats.rejected[static_cast<std::size_t>(f.error)];
     if (out.diagnostics.size() < opt.max_diagnostics)
       out.diagnostics.push_back({framer.line_number(), f.error, f.field, std::string(f.field_name)});
@@ -290,6 +317,22 @@ struct RecordReader::Impl {
 
   void on_line(std::string_view line) {
     ++out.stats.lines;
+    switch (out.format) {
+      case Format::Gpfpd:
+      case Format::Nmea:
+      case Format::Inspvax:
+        // Binary bytes in a line are damage, whatever the line looks like after
+        // them: the framer cuts a line at a '$' or '#' among the bytes, so its
+        // tail may start with the other format's start character and would
+        // otherwise pass as a line of another type ("ignored"). A line cut short
+        // by such a byte is one too (the framer skipped it: its tail is this line).
+        if (framer.follows_cut()) reject({ParseError::Cut, 0, {}});
+        if (has_binary_bytes(line)) return reject({ParseError::Binary, 0, {}});
+        break;
+      case Format::Sbg:
+      case Format::Csv:
+      case Format::Auto: break;
+    }
     switch (out.format) {
       case Format::Gpfpd:
       case Format::Nmea:

@@ -45,6 +45,12 @@ class LineFramer {
   /// 1-based number of the physical line last passed to `on_line` (valid
   /// inside the callback): terminators seen before it + 1.
   std::uint64_t line_number() const { return line_number_; }
+  /// True inside `on_line` when this line began at a start character inside an
+  /// unterminated line: the fragment before it on the same physical line (a
+  /// line cut short, skipped) was damaged. StartCharacter mode only.
+  bool follows_cut() const { return follows_cut_; }
+  /// Fragments skipped so (cut short by a start character).
+  std::uint64_t cut_lines() const { return cut_lines_; }
 
  private:
   enum Class : std::uint8_t { kOther, kLf, kCr, kStart };
@@ -91,7 +97,9 @@ class LineFramer {
   bool discarding_ = false;
   bool lf_pending_ = false;  // the last byte was a CR that ended a line: a following LF belongs to it
   bool prev_cr_ = false;     // the last byte was a CR (for line counting)
-  std::uint64_t overlong_ = 0, skipped_ = 0, terminators_ = 0, line_number_ = 0;
+  bool cut_ = false;         // the line being framed follows a cut fragment
+  bool follows_cut_ = false;
+  std::uint64_t overlong_ = 0, skipped_ = 0, terminators_ = 0, line_number_ = 0, cut_lines_ = 0;
 };
 
 template <class OnLine>
@@ -148,6 +156,7 @@ void LineFramer::push(std::string_view bytes, OnLine&& on_line) {
     const std::size_t len = buf_.size() + (k - i);
     if (len > max_line_) {
       ++overlong_;
+      cut_ = false;  // the overlong line is what this physical line counts as
       in_line_ = false;
       buf_.clear();
       const Class c = k < n ? classify(p[k]) : kOther;
@@ -176,6 +185,8 @@ void LineFramer::push(std::string_view bytes, OnLine&& on_line) {
       }
       line_number_ = terminators_ + 1;
       in_line_ = false;
+      follows_cut_ = cut_;
+      cut_ = false;
       on_line(line);
       buf_.clear();
       count_terminator(c);
@@ -184,6 +195,8 @@ void LineFramer::push(std::string_view bytes, OnLine&& on_line) {
     } else {
       // A new start character inside an unterminated line.
       skipped_ += len;
+      ++cut_lines_;
+      cut_ = true;
       in_line_ = false;
       buf_.clear();
       i = k;
@@ -197,10 +210,13 @@ void LineFramer::finish(OnLine&& on_line) {
     line_number_ = terminators_ + 1;
     const std::string line = std::move(buf_);
     in_line_ = false;
+    follows_cut_ = cut_;
+    cut_ = false;
     on_line(std::string_view(line));
   }
   in_line_ = false;
   discarding_ = false;
+  cut_ = false;
   buf_.clear();
 }
 
@@ -219,8 +235,10 @@ enum class ParseError : std::uint8_t {
   BadHeader,      ///< a text header without the columns the format needs
   Unsupported,    ///< a known message that cannot be converted with the given options
   Overlong,       ///< a line longer than the framer's cap
+  Binary,         ///< a sentence or log line holding bytes that are not printable ASCII (damaged in transit)
+  Cut,            ///< a sentence or log cut short: a start character among its bytes began another line
 };
-inline constexpr std::size_t kParseErrorCount = static_cast<std::size_t>(ParseError::Overlong) + 1;
+inline constexpr std::size_t kParseErrorCount = static_cast<std::size_t>(ParseError::Cut) + 1;
 std::string_view to_string(ParseError e);
 
 /// Checks '$', the '*hh' checksum, and returns the body between them.
