@@ -149,10 +149,6 @@ std::vector<double> parse_double_list(const std::string& flag, const std::string
 }
 
 void apply_gpfpd_status_flag(const std::string& flag, const std::string& value, drivers::formats::GpfpdStatusMap& map) {
-  using S = core::NavSolution;
-  const std::pair<const char*, S> names[] = {{"none", S::None},         {"unknown", S::Unknown},    {"inertial", S::InertialOnly},
-                                             {"single", S::Single},     {"dgnss", S::Dgnss},        {"rtk-float", S::RtkFloat},
-                                             {"rtk-fixed", S::RtkFixed}};
   std::size_t b = 0;
   for (;;) {
     const std::size_t e = value.find(',', b);
@@ -163,11 +159,11 @@ void apply_gpfpd_status_flag(const std::string& flag, const std::string& value, 
     int nibble = -1;
     if (key.size() == 1 && std::isxdigit(static_cast<unsigned char>(key[0])))
       nibble = std::stoi(key, nullptr, 16);
-    const auto it = std::find_if(std::begin(names), std::end(names), [&](const auto& n) { return name == n.first; });
-    if (nibble < 0 || it == std::end(names))
+    const auto solution = core::parse_nav_solution(name);
+    if (nibble < 0 || !solution)
       throw UsageError(flag + ": '" + entry + "' is not NIBBLE=SOLUTION (NIBBLE a hex digit 0…f; SOLUTION none, unknown, "
                        "inertial, single, dgnss, rtk-float or rtk-fixed), e.g. 2=inertial,b=rtk-fixed");
-    map.by_low_nibble[static_cast<std::size_t>(nibble)] = it->second;
+    map.by_low_nibble[static_cast<std::size_t>(nibble)] = *solution;
     if (e == std::string::npos) break;
     b = e + 1;
   }

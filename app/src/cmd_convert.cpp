@@ -1,6 +1,7 @@
 // navcal convert: any supported record format → navcal CSV, one row per epoch
 // (the record reader merges the sentences of one epoch, e.g. GGA + RMC).
-// Navigation records get the truth.csv columns the record carries; IMU records
+// Navigation records get the truth.csv columns the record carries and the
+// terminal's solution type (`solution`) when it has one; IMU records
 // gps_week, gps_tow_s, gyro_x_dps … accel_z_mps2. Damaged lines make no row and
 // are counted on stderr.
 #include <fstream>
@@ -99,7 +100,7 @@ int cmd_convert(int argc, char** argv) {
     try {
       if (nav) {
         rows.reserve(r.nav.size() * 120);
-        for (const auto& e : r.nav) drivers::formats::append_nav_csv_row(rows, e);
+        for (const auto& e : r.nav) drivers::formats::append_nav_csv_row(rows, e, true);
       } else {
         rows.reserve(r.imu.size() * 110);
         for (const auto& s : r.imu) drivers::formats::append_imu_csv_row(rows, s);
@@ -109,7 +110,7 @@ int cmd_convert(int argc, char** argv) {
     }
     std::ofstream os(path, std::ios::binary | std::ios::trunc);
     if (!os) throw InputError("cannot write " + path);
-    write_carried_columns(os, nav ? drivers::formats::kNavCsvHeader : drivers::formats::kImuCsvHeader, rows);
+    write_carried_columns(os, nav ? drivers::formats::kNavCsvSolutionHeader : drivers::formats::kImuCsvHeader, rows);
     os.close();
     if (!os) throw InputError("error while writing " + path);
   };

@@ -143,8 +143,10 @@ Usage:
       ($NCSDK: IMU INTERNAL/EXTERNAL, OUTPUT format and rate, STATUS, RESET);
       --errors takes the --virtual-terminal model and settings.
   navcal convert --from auto|gpfpd|inspvax|sbg|nmea|csv --to csv IN OUT [--imu-out FILE]
-      Any supported record → navcal CSV, one row per epoch; damaged lines give no
-      row and are counted on stderr.
+      Any supported record → navcal CSV, one row per epoch, with the columns the
+      record carries and `solution` (none, single, dgnss, rtk-float, rtk-fixed,
+      inertial) when it gives one, so that `analyze outage` finds the cut in the
+      converted record; damaged lines give no row and are counted on stderr.
   navcal version
 
 Exit status: 0 success, 2 bad usage or bad input (the message names the file,

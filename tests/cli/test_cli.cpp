@@ -587,9 +587,20 @@ TEST_F(CliNav, OutageCutFromGpfpdStatus) {
   ASSERT_EQ(c.status, 0) << c.err;
   const auto rows = read_csv(path("dut.csv"));
   EXPECT_EQ(rows.size(), truth.size() - 1);  // header + all epochs but the damaged one
-  EXPECT_EQ(rows[0], truth[0]);
+  auto header = truth[0];
+  header.push_back("solution");  // the $GPFPD status, kept
+  EXPECT_EQ(rows[0], header);
   EXPECT_NEAR(std::stod(rows[1][8]), std::stod(truth[1][8]), 1e-3);
+  EXPECT_EQ(rows[1].back(), "single");
+  EXPECT_EQ(rows.back().back(), "inertial");
   EXPECT_NE(c.err.find("1 damaged"), std::string::npos) << c.err;
+
+  // The converted record keeps what the outage analysis needs: the cut is found from it.
+  const Result fromcsv = run("analyze outage --truth " + path("truth.csv") + " --terminal " + path("dut.csv") + " --at 10,30 --json");
+  ASSERT_EQ(fromcsv.status, 0) << fromcsv.err;
+  EXPECT_TRUE(fromcsv.j()["cut_detected"].get<bool>());
+  EXPECT_NEAR(fromcsv.j()["cut_tow_s"].get<double>(), cut, 1e-6);
+  EXPECT_NEAR(fromcsv.j()["hold"][1]["error_3d_m"].get<double>(), 15.0, 0.02);
 }
 
 // Guards --gpfpd-status: a terminal that documents inertial-only as nibble 7 (the

@@ -8,6 +8,7 @@
 
 #include "navcal/core/units.hpp"
 #include "navcal/drivers/formats/navcal_csv.hpp"
+#include "navcal/drivers/formats/record_reader.hpp"
 #include "navcal/drivers/formats/sbg_text.hpp"
 
 using namespace navcal;
@@ -188,6 +189,53 @@ TEST(NavcalCsv, NavigationRoundTrip) {
     EXPECT_NEAR(out[i].v_enu_mps.y(), in[i].v_enu_mps.y(), 1e-12);
   }
   EXPECT_TRUE(std::isnan(out[2].height_m));
+}
+
+// Guards the solution column: written when the record carries solution types and
+// read back to the same NavSolution (so the outage analysis finds its cut in a
+// converted record); a record without it (the truth, older files) keeps the
+// original header and reads as Unknown; an unknown name is refused naming the field.
+TEST(NavcalCsv, SolutionColumn) {
+  using S = core::NavSolution;
+  const std::vector<S> kinds = {S::None, S::Single, S::Dgnss, S::RtkFloat, S::RtkFixed, S::InertialOnly, S::Unknown};
+  std::vector<core::NavEpoch> in(kinds.size());
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    in[i].t = (2168LL * 604800 + 1000) * kS + static_cast<std::int64_t>(i) * kS;
+    in[i].lat_rad = core::deg_to_rad(28.1);
+    in[i].lon_rad = core::deg_to_rad(112.9);
+    in[i].height_m = 36.0;
+    in[i].solution = kinds[i];
+  }
+  std::ostringstream os;
+  write_nav_csv(os, in);
+  const std::string text = os.str();
+  EXPECT_EQ(text.substr(0, text.find('\n')), kNavCsvSolutionHeader);
+  EXPECT_NE(text.find(",inertial\n"), std::string::npos) << text;
+  EXPECT_NE(text.find(",rtk-float\n"), std::string::npos) << text;
+  const ParsedRecord r = read_record(text, Format::Auto);
+  ASSERT_EQ(r.format, Format::Csv);
+  ASSERT_EQ(r.nav.size(), in.size()) << r.summary();
+  for (std::size_t i = 0; i < in.size(); ++i) EXPECT_EQ(r.nav[i].solution, kinds[i]) << i;
+
+  // Without solutions: the header of before, and such a file reads as Unknown.
+  for (auto& e : in) e.solution = S::Unknown;
+  std::ostringstream plain;
+  write_nav_csv(plain, in);
+  EXPECT_EQ(plain.str().substr(0, plain.str().find('\n')), kNavCsvHeader);
+  const ParsedRecord old = read_record(std::string(kNavCsvHeader) + "\n2168,1.0,28,112,36,0,0,0,10,1,2\n");
+  ASSERT_EQ(old.nav.size(), 1u);
+  EXPECT_EQ(old.nav[0].solution, S::Unknown);
+
+  // A column in any place, names checked.
+  NavcalCsvParser p;
+  p.parse_line("gps_week,solution,gps_tow_s,height_m");
+  EXPECT_EQ(p.parse_line("2168,rtk-fixed,5.0,36").nav.solution, S::RtkFixed);
+  EXPECT_EQ(p.parse_line("2168,,6.0,36").nav.solution, S::Unknown);
+  const CsvRow bad = p.parse_line("2168,RTK fixed,7.0,36");
+  EXPECT_EQ(bad.kind, CsvKind::Unknown);
+  EXPECT_EQ(bad.fault.error, ParseError::OutOfRange);
+  EXPECT_EQ(bad.fault.field, 2);
+  EXPECT_EQ(bad.fault.field_name, "solution");
 }
 
 TEST(NavcalCsv, ImuRoundTrip) {

@@ -1,5 +1,6 @@
 #include "navcal/drivers/formats/navcal_csv.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <ostream>
@@ -18,7 +19,7 @@ using C = NavcalCsvParser::Column;
 constexpr std::string_view kNames[] = {"gps_week",   "gps_tow_s",  "lat_deg",    "lon_deg",      "height_m",
                                        "ve_mps",     "vn_mps",     "vu_mps",     "heading_deg",  "pitch_deg",
                                        "roll_deg",   "gyro_x_dps", "gyro_y_dps", "gyro_z_dps",   "accel_x_mps2",
-                                       "accel_y_mps2", "accel_z_mps2", "temperature_c"};
+                                       "accel_y_mps2", "accel_z_mps2", "temperature_c", "solution"};
 static_assert(std::size(kNames) == NavcalCsvParser::kColumnCount);
 
 std::string_view strip_line(std::string_view line) {
@@ -123,6 +124,7 @@ CsvRow NavcalCsvParser::parse_line(std::string_view raw) {
   v.fill(core::NavEpoch::kNaN);
   long week = -1;
   std::int64_t tow_ns = -1;
+  core::NavSolution solution = core::NavSolution::Unknown;
   for (std::size_t i = 0; i < column_count_; ++i) {
     const C c = columns_[i];
     if (c == C::kSkip) continue;
@@ -144,6 +146,12 @@ CsvRow NavcalCsvParser::parse_line(std::string_view raw) {
       continue;
     }
     if (s.empty()) continue;
+    if (c == C::kSolution) {
+      const auto sol = core::parse_nav_solution(s);
+      if (!sol) { row.fault = {ParseError::OutOfRange, field, kNames[c]}; return row; }
+      solution = *sol;
+      continue;
+    }
     if (!detail::parse_finite(s, v[c])) { row.fault = {ParseError::BadNumber, field, kNames[c]}; return row; }
   }
   const core::GpsTimeNs t = week * core::kSecondsPerWeek * core::kNsPerSecond + tow_ns;
@@ -184,11 +192,12 @@ CsvRow NavcalCsvParser::parse_line(std::string_view raw) {
   }
   e.pitch_rad = core::deg_to_rad(v[C::kPitch]);
   e.roll_rad = core::deg_to_rad(v[C::kRoll]);
+  e.solution = solution;
   row.kind = CsvKind::Nav;
   return row;
 }
 
-void append_nav_csv_row(std::string& out, const core::NavEpoch& e) {
+void append_nav_csv_row(std::string& out, const core::NavEpoch& e, bool solution) {
   append_time(out, e.t);
   const auto cell = [&](double v, int decimals) {
     out.push_back(',');
@@ -209,6 +218,10 @@ void append_nav_csv_row(std::string& out, const core::NavEpoch& e) {
   cell(h, 7);
   cell(core::rad_to_deg(e.pitch_rad), 7);
   cell(core::rad_to_deg(e.roll_rad), 7);
+  if (solution) {
+    out.push_back(',');
+    if (e.solution != core::NavSolution::Unknown) out.append(core::to_string(e.solution));
+  }
   out.push_back('\n');
 }
 
@@ -244,7 +257,10 @@ void write_rows(std::ostream& os, std::string_view header, std::span<const T> ro
 }  // namespace
 
 void write_nav_csv(std::ostream& os, std::span<const core::NavEpoch> epochs) {
-  write_rows(os, kNavCsvHeader, epochs, append_nav_csv_row);
+  const bool solution = std::any_of(epochs.begin(), epochs.end(),
+                                    [](const core::NavEpoch& e) { return e.solution != core::NavSolution::Unknown; });
+  write_rows(os, solution ? kNavCsvSolutionHeader : kNavCsvHeader, epochs,
+             [solution](std::string& out, const core::NavEpoch& e) { append_nav_csv_row(out, e, solution); });
 }
 
 void write_imu_csv(std::ostream& os, std::span<const core::ImuSample> samples) {

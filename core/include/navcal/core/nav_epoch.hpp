@@ -9,6 +9,8 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <limits>
+#include <optional>
+#include <string_view>
 
 #include "navcal/core/time.hpp"
 
@@ -24,6 +26,28 @@ enum class NavSolution : std::uint8_t {
   RtkFloat,
   RtkFixed,
 };
+
+/// The names of the solutions as records and the command line write them:
+/// "unknown", "none", "inertial", "single", "dgnss", "rtk-float", "rtk-fixed".
+constexpr std::string_view to_string(NavSolution s) {
+  switch (s) {
+    case NavSolution::Unknown: return "unknown";
+    case NavSolution::None: return "none";
+    case NavSolution::InertialOnly: return "inertial";
+    case NavSolution::Single: return "single";
+    case NavSolution::Dgnss: return "dgnss";
+    case NavSolution::RtkFloat: return "rtk-float";
+    case NavSolution::RtkFixed: return "rtk-fixed";
+  }
+  return "unknown";
+}
+/// Inverse of to_string (case-sensitive); nullopt for another name.
+constexpr std::optional<NavSolution> parse_nav_solution(std::string_view name) {
+  for (NavSolution s : {NavSolution::Unknown, NavSolution::None, NavSolution::InertialOnly, NavSolution::Single,
+                        NavSolution::Dgnss, NavSolution::RtkFloat, NavSolution::RtkFixed})
+    if (to_string(s) == name) return s;
+  return std::nullopt;
+}
 
 struct NavEpoch {
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();

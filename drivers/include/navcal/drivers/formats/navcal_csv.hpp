@@ -1,6 +1,7 @@
 #pragma once
 // navcal's own CSV records, one header row then one row per epoch/sample:
 //   navigation: gps_week,gps_tow_s,lat_deg,lon_deg,height_m,ve_mps,vn_mps,vu_mps,heading_deg,pitch_deg,roll_deg
+//               [,solution]
 //   IMU:        gps_week,gps_tow_s,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2
 // Reading: columns are found by header name, in any order; gps_week and
 // gps_tow_s are required, the others fill what they name when present (an
@@ -8,7 +9,12 @@
 // accel_* column makes an IMU record, otherwise a navigation record. Lines
 // starting with '#' are comments; spaces around cells are ignored; a UTF-8
 // byte-order mark is skipped.
-// Writing: exactly the columns above; NaN is an empty cell; the TOW is written
+// `solution` is the terminal's solution type by name (core::to_string of
+// NavSolution: none, single, dgnss, rtk-float, rtk-fixed, inertial; empty or
+// "unknown" when the format does not say). A record without the column (the
+// truth, files written before it existed) reads as Unknown.
+// Writing: exactly the columns above, `solution` when asked for (a record that
+// carries a solution type; write_nav_csv decides so); NaN is an empty cell; the TOW is written
 // from the integer ns time tag (exact, trailing zeros trimmed to 3 decimals);
 // fixed decimals: lat/lon 10 (≈ 11 µm), height 4, velocity 4, angles 7, gyro
 // (°/s) and accel (m/s²) 9. Heading is written in [0, 360).
@@ -27,6 +33,9 @@ namespace navcal::drivers::formats {
 
 inline constexpr std::string_view kNavCsvHeader =
     "gps_week,gps_tow_s,lat_deg,lon_deg,height_m,ve_mps,vn_mps,vu_mps,heading_deg,pitch_deg,roll_deg";
+/// kNavCsvHeader with the solution column.
+inline constexpr std::string_view kNavCsvSolutionHeader =
+    "gps_week,gps_tow_s,lat_deg,lon_deg,height_m,ve_mps,vn_mps,vu_mps,heading_deg,pitch_deg,roll_deg,solution";
 inline constexpr std::string_view kImuCsvHeader =
     "gps_week,gps_tow_s,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2";
 
@@ -49,7 +58,7 @@ class NavcalCsvParser {
 
   enum Column : std::uint8_t {
     kWeek, kTow, kLat, kLon, kHeight, kVe, kVn, kVu, kHeading, kPitch, kRoll,
-    kGx, kGy, kGz, kAx, kAy, kAz, kTemp, kColumnCount, kSkip
+    kGx, kGy, kGz, kAx, kAy, kAz, kTemp, kSolution, kColumnCount, kSkip
   };
 
  private:
@@ -61,12 +70,14 @@ class NavcalCsvParser {
   std::size_t column_count_ = 0;
 };
 
-/// One row with its "\n", appended to `out` (no allocation when `out` has room).
+/// One row with its "\n", appended to `out` (no allocation when `out` has room);
+/// with `solution`, the solution column too (empty for Unknown).
 /// Throws std::invalid_argument for a time tag before the GPS epoch.
-void append_nav_csv_row(std::string& out, const core::NavEpoch& e);
+void append_nav_csv_row(std::string& out, const core::NavEpoch& e, bool solution = false);
 void append_imu_csv_row(std::string& out, const core::ImuSample& s);
 
-/// Header + rows.
+/// Header + rows; the solution column when an epoch carries a solution type
+/// (other than Unknown).
 void write_nav_csv(std::ostream& os, std::span<const core::NavEpoch> epochs);
 void write_imu_csv(std::ostream& os, std::span<const core::ImuSample> samples);
 
