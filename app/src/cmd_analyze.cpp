@@ -3,16 +3,14 @@
 // independent tools. JSON keeps full precision in the contract's units; the
 // table view rounds each value to its uncertainty (JJF 1059.1).
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <iostream>
-#include <map>
 #include <optional>
-#include <set>
 #include <span>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cli.hpp"
@@ -21,6 +19,7 @@
 #include "navcal/core/record_compare.hpp"
 #include "navcal/core/turntable_analysis.hpp"
 #include "navcal/core/units.hpp"
+#include "navcal/drivers/formats/csv_columns.hpp"
 #include "navcal/drivers/formats/time_tags.hpp"
 #include "navcal/drivers/formats/turntable_record.hpp"
 
@@ -206,127 +205,73 @@ struct Series {
   std::vector<double> value;
   double first_t = 0, last_t = 0;
   double sample_interval_s = 0;
-  std::size_t first_line = 0;
 };
 
-std::optional<double> cell_number(std::string_view c) {
-  while (!c.empty() && (c.front() == ' ' || c.front() == '\t')) c.remove_prefix(1);
-  while (!c.empty() && (c.back() == ' ' || c.back() == '\t' || c.back() == '\r')) c.remove_suffix(1);
-  if (!c.empty() && c.front() == '+') c.remove_prefix(1);
-  double v = 0;
-  const auto [p, ec] = std::from_chars(c.data(), c.data() + c.size(), v, std::chars_format::general);
-  if (c.empty() || ec != std::errc() || p != c.data() + c.size() || !std::isfinite(v)) return std::nullopt;
-  return v;
-}
-
+/// One column of a CSV record with its time tags, through the formats library's
+/// column reader (the lines parsed on every core).
 Series read_column(const std::string& path, const std::string& column, const std::optional<std::string>& step_filter) {
-  const std::string text = read_file(path);
-  std::string_view s = text;
-  if (s.substr(0, 3) == "\xEF\xBB\xBF") s.remove_prefix(3);
-  Progress progress("reading " + path, s.size(), 64u << 20);
-  Series out;
-  out.value.reserve(static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')) + 1);
-  std::vector<double> times;
-  times.reserve(out.value.capacity());
-  std::vector<std::size_t> lines;
-  std::size_t pos = 0, line_no = 0;
-  bool header = false;
-  long c_val = -1, c_time = -1, c_week = -1, c_tow = -1, c_step = -1;
-  std::size_t ncells = 0;
-  std::vector<std::string_view> cells;
-  std::set<std::string> steps_seen;
-  std::string time_name;
-  std::optional<double> first_week;
-  while (pos < s.size()) {
-    std::size_t end = s.find('\n', pos);
-    if (end == std::string_view::npos) end = s.size();
-    std::string_view line = s.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
-    if ((line_no & 0xFFFF) == 0) progress.update(pos);
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (line.find_first_not_of(" \t") == std::string_view::npos || line.front() == '#') continue;
-    cells.clear();
-    for (std::size_t b = 0;;) {
-      const std::size_t c = line.find(',', b);
-      cells.push_back(line.substr(b, c == std::string_view::npos ? std::string_view::npos : c - b));
-      if (c == std::string_view::npos) break;
-      b = c + 1;
+  using drivers::formats::CsvColumnFile;
+  try {
+    const CsvColumnFile file(path);
+    const std::string at_header = path + ": line " + std::to_string(file.header_line()) + ": ";
+    const auto c_val = file.column(column);
+    if (!c_val) throw InputError(at_header + "the header has no column '" + column + "'");
+    const auto c_time = file.column("time_s"), c_week = file.column("gps_week"), c_tow = file.column("gps_tow_s");
+    if (!c_time && (!c_week || !c_tow))
+      throw InputError(at_header + "the header has no time column (time_s, or gps_week and gps_tow_s)");
+    const std::string time_name = c_time ? "time_s" : "gps_tow_s";
+    const auto c_step = file.column("step");
+    if (step_filter && !c_step) throw InputError(path + ": --step " + *step_filter + " given, but the header has no step column");
+
+    CsvColumnFile::Request q;
+    q.numeric = {*c_val};
+    if (c_time) q.numeric.push_back(*c_time);
+    else q.numeric.insert(q.numeric.end(), {*c_week, *c_tow});
+    q.text = c_step;
+    q.text_value = step_filter;
+    q.threads = std::max(1u, std::thread::hardware_concurrency());
+    Progress progress("reading " + path, file.size_bytes(), 50u << 20);
+    q.progress = [&](std::size_t done, std::size_t) { progress.update(done); };
+    CsvColumnFile::Result r = file.read(q);
+    progress.finish();
+    file.release_pages();
+    if (step_filter && r.rows() == 0) throw InputError(path + ": no rows of step '" + *step_filter + "'");
+    if (!step_filter && r.text_values.size() > 1) {
+      std::vector<std::string> steps = r.text_values;
+      std::sort(steps.begin(), steps.end());
+      std::string list;
+      for (const auto& st : steps) list += (list.empty() ? "" : ", ") + st;
+      throw InputError(path + ": the record holds several steps (" + list + "); choose one with --step NAME");
     }
-    if (!header) {
-      for (std::size_t i = 0; i < cells.size(); ++i) {
-        std::string_view n = cells[i];
-        while (!n.empty() && n.front() == ' ') n.remove_prefix(1);
-        while (!n.empty() && n.back() == ' ') n.remove_suffix(1);
-        const long li = static_cast<long>(i);
-        if (n == column) c_val = li;
-        if (n == "time_s") c_time = li;
-        if (n == "gps_week") c_week = li;
-        if (n == "gps_tow_s") c_tow = li;
-        if (n == "step") c_step = li;
-      }
-      if (c_val < 0) throw InputError(path + ": line " + std::to_string(line_no) + ": the header has no column '" + column + "'");
-      if (c_time < 0 && (c_week < 0 || c_tow < 0))
-        throw InputError(path + ": line " + std::to_string(line_no) + ": the header has no time column (time_s, or gps_week and gps_tow_s)");
-      time_name = c_time >= 0 ? "time_s" : "gps_tow_s";
-      if (step_filter && c_step < 0)
-        throw InputError(path + ": --step " + *step_filter + " given, but the header has no step column");
-      ncells = cells.size();
-      header = true;
-      continue;
+    Series out;
+    out.value = std::move(r.numeric[0]);
+    if (out.value.size() < 3) throw InputError(path + ": fewer than 3 samples of '" + column + "'");
+    // Time tags: time_s, or weeks relative to the first row's (a double keeps sub-µs resolution).
+    std::vector<double> t = std::move(r.numeric[1]);
+    if (!c_time) {
+      const std::vector<double>& tow = r.numeric[2];
+      const double week0 = t.front();
+      for (std::size_t i = 0; i < t.size(); ++i) t[i] = (t[i] - week0) * 604800.0 + tow[i];
+      r.numeric[2] = {};
     }
-    if (cells.size() != ncells)
-      throw InputError(path + ": line " + std::to_string(line_no) + ": " + std::to_string(cells.size()) + " cells, the header has " + std::to_string(ncells));
-    if (c_step >= 0) {
-      std::string_view st = cells[static_cast<std::size_t>(c_step)];
-      if (step_filter && st != *step_filter) continue;
-      if (!step_filter && (steps_seen.empty() || !steps_seen.count(std::string(st)))) steps_seen.emplace(st);
+    auto line_of = [&](std::size_t row) { return std::to_string(file.line_of_row(q, row)); };
+    out.first_t = t.front();
+    out.last_t = t.back();
+    out.sample_interval_s = (out.last_t - out.first_t) / static_cast<double>(t.size() - 1);
+    for (std::size_t i = 1; i < t.size(); ++i) {
+      const double d = t[i] - t[i - 1];
+      if (!(d > 0))
+        throw InputError(path + ": line " + line_of(i) + ", column " + time_name +
+                         ": time does not increase (unsorted or duplicated samples)");
+      if (std::abs(d - out.sample_interval_s) > 0.5 * out.sample_interval_s)
+        throw InputError(path + ": line " + line_of(i) + ", column " + time_name + ": interval " + plain(d) +
+                         " s against a mean of " + plain(out.sample_interval_s) +
+                         " s — a gap or lost samples; an Allan deviation needs an evenly sampled record");
     }
-    auto number = [&](long c, const std::string& name) {
-      const auto v = cell_number(cells[static_cast<std::size_t>(c)]);
-      if (!v)
-        throw InputError(path + ": line " + std::to_string(line_no) + ", column " + name + ": '" +
-                         std::string(cells[static_cast<std::size_t>(c)]) + "' is not a finite number");
-      return *v;
-    };
-    // Weeks relative to the first row's, so a double keeps sub-µs resolution.
-    double t = 0;
-    if (c_time >= 0) {
-      t = number(c_time, "time_s");
-    } else {
-      const double week = number(c_week, "gps_week");
-      if (!first_week) first_week = week;
-      t = (week - *first_week) * 604800.0 + number(c_tow, "gps_tow_s");
-    }
-    const double v = number(c_val, column);
-    if (!times.empty() && !(t > times.back()))
-      throw InputError(path + ": line " + std::to_string(line_no) + ", column " + time_name +
-                       ": time does not increase (unsorted or duplicated samples)");
-    times.push_back(t);
-    lines.push_back(line_no);
-    out.value.push_back(v);
+    return out;
+  } catch (const drivers::formats::CsvColumnError& e) {
+    throw InputError(e.what());
   }
-  progress.finish();
-  if (!header) throw InputError(path + ": no header line (an empty file?)");
-  if (step_filter && out.value.empty()) throw InputError(path + ": no rows of step '" + *step_filter + "'");
-  if (steps_seen.size() > 1) {
-    std::string list;
-    for (const auto& st : steps_seen) list += (list.empty() ? "" : ", ") + st;
-    throw InputError(path + ": the record holds several steps (" + list + "); choose one with --step NAME");
-  }
-  if (out.value.size() < 3) throw InputError(path + ": fewer than 3 samples of '" + column + "'");
-  out.first_t = times.front();
-  out.last_t = times.back();
-  out.sample_interval_s = (out.last_t - out.first_t) / static_cast<double>(times.size() - 1);
-  for (std::size_t i = 1; i < times.size(); ++i) {
-    const double d = times[i] - times[i - 1];
-    if (std::abs(d - out.sample_interval_s) > 0.5 * out.sample_interval_s)
-      throw InputError(path + ": line " + std::to_string(lines[i]) + ", column " + time_name + ": interval " + plain(d) +
-                       " s against a mean of " + plain(out.sample_interval_s) +
-                       " s — a gap or lost samples; an Allan deviation needs an evenly sampled record");
-  }
-  out.first_line = lines.front();
-  return out;
 }
 
 int analyze_allan(int argc, char** argv) {

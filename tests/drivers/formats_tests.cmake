@@ -5,6 +5,7 @@ add_executable(navcal_formats_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_formats_novatel.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_formats_text.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_formats_reader.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_formats_csv_columns.cpp
 )
 target_link_libraries(navcal_formats_tests PRIVATE navcal::drivers GTest::gtest_main)
 gtest_discover_tests(navcal_formats_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 30)
