@@ -3,7 +3,11 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <charconv>
 #include <chrono>
+#include <cmath>
+#include <cstring>
+#include <random>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -149,6 +153,44 @@ TEST_F(CsvColumns, ErrorsNameFileLineAndColumn) {
   }
   EXPECT_THROW(CsvColumnFile((dir / "none.csv").string()), CsvColumnError);
   EXPECT_THROW(CsvColumnFile(write("empty.csv", "# only a comment\n\n")), CsvColumnError);
+}
+
+// Guards the number conversion: every value is the correctly rounded double
+// std::from_chars gives, bit for bit, over the forms CSV writers use (fixed,
+// %.17g, exponents, long digit strings beyond the fast path, signs, zeros).
+TEST_F(CsvColumns, NumbersAreCorrectlyRounded) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> ex(-30, 30);
+  const char* formats[] = {"%.9f", "%.17g", "%.4e", "%.12f", "%.0f", "%.25f", "%+.6f", "%.3E"};
+  std::string text = "v\n";
+  std::vector<std::string> cells;
+  char buf[128];
+  for (int i = 0; i < 200'000; ++i) {
+    const double x = u(rng) * std::pow(10.0, ex(rng));
+    std::snprintf(buf, sizeof buf, formats[i % 8], x);
+    cells.emplace_back(buf);
+  }
+  for (const char* c : {"0", "-0", "0.0", "1e22", "1e23", "9007199254740993", "12345678901234567890123", "0.1",
+                        "123456789012345678e-5", ".5", "5.", "1E-22", "4.9e-324", "+3.25"})
+    cells.emplace_back(c);
+  for (const auto& c : cells) text += c + "\n";
+  const CsvColumnFile f(write("n.csv", text));
+  CsvColumnFile::Request q;
+  q.numeric = {0};
+  q.threads = 2;
+  const auto r = f.read(q);
+  ASSERT_EQ(r.rows(), cells.size());
+  int wrong = 0;
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    std::string_view c = cells[i];
+    if (c.front() == '+') c.remove_prefix(1);
+    double want = 0;
+    std::from_chars(c.data(), c.data() + c.size(), want);
+    if (std::memcmp(&want, &r.numeric[0][i], sizeof want) != 0 && wrong++ < 5)
+      ADD_FAILURE() << cells[i] << ": " << r.numeric[0][i] << " != " << want;
+  }
+  EXPECT_EQ(wrong, 0);
 }
 
 }  // namespace

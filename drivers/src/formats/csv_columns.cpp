@@ -54,13 +54,148 @@ std::string_view cell_at(const char* p, const char* le, std::size_t index) {
   return std::string_view(p, static_cast<std::size_t>((c ? static_cast<const char*>(c) : le) - p));
 }
 
+/// Powers of ten exact in a double.
+constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                             1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+/// A finite number filling [b, e) but for blanks around it and a leading '+'.
+/// The common CSV number (at most 19 significant digits, a mantissa below 2⁵³
+/// and a decimal exponent within ±22) is converted by one exact-rounded
+/// multiplication or division of exact operands (Clinger's fast path), which is
+/// the correctly rounded value std::from_chars gives; anything else goes to
+/// std::from_chars.
 bool parse_number(const char* b, const char* e, double& v) {
   while (b < e && blank_char(*b)) ++b;
   while (e > b && blank_char(e[-1])) --e;
   if (b < e && *b == '+') ++b;
   if (b == e) return false;
+  const char* p = b;
+  const bool negative = *p == '-';
+  if (negative) ++p;
+  std::uint64_t m = 0;
+  int significant = 0, exponent = 0;
+  bool digits = false;
+  for (; p < e && static_cast<unsigned>(*p - '0') < 10; ++p) {
+    digits = true;
+    if (m == 0 && *p == '0') continue;
+    m = m * 10 + static_cast<unsigned>(*p - '0');
+    ++significant;
+  }
+  if (p < e && *p == '.') {
+    for (++p; p < e && static_cast<unsigned>(*p - '0') < 10; ++p) {
+      digits = true;
+      if (m == 0 && *p == '0') {
+        --exponent;
+        continue;
+      }
+      m = m * 10 + static_cast<unsigned>(*p - '0');
+      ++significant;
+      --exponent;
+    }
+  }
+  bool fast = digits && significant <= 19;
+  if (fast && p < e && (*p == 'e' || *p == 'E')) {
+    const char* x = p + 1;
+    const bool xneg = x < e && *x == '-';
+    if (x < e && (*x == '-' || *x == '+')) ++x;
+    int xv = 0;
+    const char* x0 = x;
+    for (; x < e && static_cast<unsigned>(*x - '0') < 10 && xv < 10000; ++x) xv = xv * 10 + (*x - '0');
+    fast = x > x0 && x == e;
+    exponent += xneg ? -xv : xv;
+    p = x;
+  }
+  if (fast && p == e && m <= (std::uint64_t{1} << 53) && exponent >= -22 && exponent <= 22) {
+    const double d = static_cast<double>(m);
+    v = exponent < 0 ? d / kPow10[-exponent] : d * kPow10[exponent];
+    if (negative) v = -v;
+    return true;
+  }
   const auto [ptr, ec] = std::from_chars(b, e, v, std::chars_format::general);
   return ec == std::errc() && ptr == e && std::isfinite(v);
+}
+
+/// Eight ASCII digits at p (little-endian load), or false.
+bool eight_digits(const char* p, std::uint64_t& value) {
+  std::uint64_t w;
+  std::memcpy(&w, p, 8);
+  if (((w & 0xF0F0F0F0F0F0F0F0ULL) | (((w + 0x0606060606060606ULL) & 0xF0F0F0F0F0F0F0F0ULL) >> 4)) !=
+      0x3333333333333333ULL)
+    return false;
+  // fast_float's parse_eight_digits_unrolled (Lemire): pairs, then quads, then all.
+  w -= 0x3030303030303030ULL;
+  w = (w * 10) + (w >> 8);
+  w = (((w & 0x000000FF000000FFULL) * (100 + (1000000ULL << 32))) +
+       (((w >> 16) & 0x000000FF000000FFULL) * (1 + (10000ULL << 32)))) >>
+      32;
+  value = w;
+  return true;
+}
+
+/// Digits from p on into m (at most 19 in all, counted in `digits`); returns the end.
+/// (Locals, not the references, in the loops: a store through a reference may
+/// alias the chars read, and would be reloaded at every digit.)
+inline const char* digit_run(const char* p, const char* e, std::uint64_t& m_out, int& digits_out) {
+  std::uint64_t m = m_out, eight = 0;
+  int digits = digits_out;
+  while (e - p >= 8 && digits <= 11 && eight_digits(p, eight)) {
+    m = m * 100000000ULL + eight;
+    digits += 8;
+    p += 8;
+  }
+  for (; p < e && static_cast<unsigned>(*p - '0') < 10; ++p) {
+    if (digits < 19) m = m * 10 + static_cast<unsigned>(*p - '0');
+    ++digits;
+  }
+  m_out = m;
+  digits_out = digits;
+  return p;
+}
+
+/// The number of a cell starting at p (blanks and a '+' allowed around it),
+/// read up to the cell's end: returns the position after it and its trailing
+/// blanks (a ',' or '\n' or e when the cell is clean), or nullptr when the cell
+/// does not start with a finite number. Clinger's fast path as parse_number.
+inline const char* scan_number(const char* p, const char* e, double& v) {
+  while (p < e && (*p == ' ' || *p == '\t')) ++p;
+  if (p < e && *p == '+') ++p;
+  const char* start = p;
+  const bool negative = p < e && *p == '-';
+  if (negative) ++p;
+  std::uint64_t m = 0;
+  int digits = 0, exponent = 0;
+  const char* q = digit_run(p, e, m, digits);
+  bool any = q > p;
+  if (q < e && *q == '.') {
+    const char* f = q + 1;
+    const int before = digits;
+    q = digit_run(f, e, m, digits);
+    exponent -= std::min(digits, 19) - std::min(before, 19);
+    any = any || q > f;
+  }
+  if (!any) return nullptr;
+  bool fast = digits <= 19;
+  if (q < e && (*q == 'e' || *q == 'E')) {
+    const char* x = q + 1;
+    const bool xneg = x < e && *x == '-';
+    if (x < e && (*x == '-' || *x == '+')) ++x;
+    int xv = 0;
+    const char* x0 = x;
+    for (; x < e && static_cast<unsigned>(*x - '0') < 10; ++x) xv = xv < 100000 ? xv * 10 + (*x - '0') : xv;
+    if (x == x0) return nullptr;
+    exponent += xneg ? -xv : xv;
+    q = x;
+  }
+  if (fast && m <= (std::uint64_t{1} << 53) && exponent >= -22 && exponent <= 22) {
+    const double d = static_cast<double>(m);
+    v = exponent < 0 ? d / kPow10[-exponent] : d * kPow10[exponent];
+    if (negative) v = -v;
+  } else {
+    const auto [ptr, ec] = std::from_chars(start, q, v, std::chars_format::general);
+    if (ec != std::errc() || ptr != q || !std::isfinite(v)) return nullptr;
+  }
+  while (q < e && blank_char(*q)) ++q;
+  return q;
 }
 
 /// Pieces of [begin, end), each ending at a line end.
@@ -236,7 +371,49 @@ CsvColumnFile::Result CsvColumnFile::read(const Request& q) const {
         const char* e = data_ + pieces[k].second;
         auto& tv = texts[k];
         std::vector<double> value(q.numeric.size());  // this line's, stored once it is kept
+        // Everything the line loop reads, in locals (see digit_run).
+        const int* const slots = slot.data();
+        double* const* const out_ptr = outs.data();
+        const std::size_t nvalues = value.size();
+        double* const values = value.data();
+        const bool has_text = q.text.has_value();
+        const std::size_t text_cell = has_text ? *q.text : ncells;
         for (const char* p = data_ + pieces[k].first; p < e;) {
+          // The common line, in one pass: numbers read where they stand, the
+          // other cells stepped over; anything unusual takes the general path.
+          if (*p != '#' && !blank_char(*p) && *p != '\n') {
+            std::string_view text;
+            std::size_t cell = 0;
+            const char* b = p;
+            const char* c = nullptr;
+            for (;;) {
+              const int s = cell < ncells ? slots[cell] : -1;
+              if (s >= 0) {
+                c = scan_number(b, e, values[s]);
+                if (!c || (c < e && *c != ',' && *c != '\n')) {
+                  c = nullptr;
+                  break;
+                }
+              } else {
+                c = b;
+                while (c < e && *c != ',' && *c != '\n') ++c;
+                if (has_text && cell == text_cell) text = trim(std::string_view(b, static_cast<std::size_t>(c - b)));
+              }
+              ++cell;
+              if (c == e || *c == '\n') break;
+              b = c + 1;
+            }
+            if (c && cell == ncells) {
+              if (!filter || text == *q.text_value) {
+                if (has_text && tv.size() < 64 && std::find(tv.begin(), tv.end(), text) == tv.end()) tv.emplace_back(text);
+                for (const auto& [from, to] : copies) values[to] = values[from];
+                for (std::size_t sl = 0; sl < nvalues; ++sl) out_ptr[sl][row] = values[sl];
+                ++row;
+              }
+              p = c + 1;
+              continue;
+            }
+          }
           const char* le = line_end(p, e);
           const char* next = le + 1;
           if (skipped_line(p, le)) {
