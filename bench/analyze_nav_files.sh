@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End to end from files: `navcal analyze nav` on a 1 h truth at 200 Hz and three
 # 1 h terminal CSVs (each the truth shifted by half an epoch, with a bias and noise
-# on the height). Target: ≤ 3 s. Prints the wall and CPU time and their ratio to it.
+# on the height). Target: ≤ 0.8 s (inputs parsed side by side, the truth once).
+# Prints the wall and CPU time and the ratio of the wall time to the target.
 #   bash bench/analyze_nav_files.sh [path/to/navcal]   (default: the release build)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -34,4 +35,4 @@ TIMEFORMAT='%R %U %S'
     --terminal "$dir/t3.csv" --json > "$dir/out.json" 2> /dev/null; } 2> "$dir/time"
 read -r wall user sys < "$dir/time"
 awk -v w="$wall" -v u="$user" -v s="$sys" -v m="$size" 'BEGIN {
-  printf "analyze nav, 1 h truth + three 1 h terminal CSVs (%d MB each) at 200 Hz: %.2f s wall, %.2f s CPU; wall / target (3 s) = %.2f\n", m, w, u + s, w / 3.0 }'
+  printf "analyze nav, 1 h truth + three 1 h terminal CSVs (%d MB each) at 200 Hz: %.2f s wall, %.2f s CPU; wall / target (0.8 s) = %.2f\n", m, w, u + s, w / 0.8 }'

@@ -1,14 +1,20 @@
-// Parser throughput on generated records (target: ≥ 200 MB/s for $GPFPD and
-// CSV on one core). Bytes processed are the input bytes, so the reported
+// Parser throughput on generated records (target: ≥ 500 MB/s per core for
+// every reader), and the shared column reader beside the record reader. Bytes processed are the input bytes, so the reported
 // bytes_per_second is the parse rate.
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
+
+#include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "navcal/core/units.hpp"
+#include "navcal/drivers/formats/csv_columns.hpp"
 #include "navcal/drivers/formats/navcal_csv.hpp"
 #include "navcal/drivers/formats/novatel.hpp"
 #include "navcal/drivers/formats/record_reader.hpp"
@@ -155,8 +161,47 @@ void BM_WriteNavCsv(benchmark::State& state) {
   state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations()) * static_cast<std::int64_t>(out.size()));
 }
 
+/// The shared column reader (csv_columns.hpp) on the navigation CSV, every
+/// column, on `threads`, measured side by side with the record reader on the
+/// same bytes in the same iteration: counters column_MBps, record_MBps and
+/// their ratio.
+void column_reader_vs_record_reader(benchmark::State& state, unsigned threads) {
+  const std::string& text = nav_csv_text();
+  const std::string path = (std::filesystem::temp_directory_path() / ("navcal-bench-nav-" + std::to_string(::getpid()) + ".csv")).string();
+  std::ofstream(path, std::ios::binary) << text;
+  const CsvColumnFile file(path);
+  std::filesystem::remove(path);  // the mapping keeps it
+  CsvColumnFile::Request q;
+  for (std::size_t i = 0; i < file.header().size(); ++i) q.numeric.push_back(i);
+  q.threads = threads;
+  double column_s = 0, record_s = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto c = file.read(q);
+    const auto t1 = std::chrono::steady_clock::now();
+    const ParsedRecord r = read_record(text, Format::Csv);
+    const auto t2 = std::chrono::steady_clock::now();
+    if (c.rows() != kEpochs || r.nav.size() != kEpochs) {
+      state.SkipWithError("unexpected row count");
+      return;
+    }
+    benchmark::DoNotOptimize(c.numeric.data());
+    benchmark::DoNotOptimize(r.nav.data());
+    column_s += std::chrono::duration<double>(t1 - t0).count();
+    record_s += std::chrono::duration<double>(t2 - t1).count();
+  }
+  const double bytes = static_cast<double>(state.iterations()) * static_cast<double>(text.size());
+  state.counters["column_MBps"] = bytes / column_s / 1e6;
+  state.counters["record_MBps"] = bytes / record_s / 1e6;
+  state.counters["column/record"] = record_s / column_s;
+}
+void BM_ColumnReaderVsRecordReaderNavCsv(benchmark::State& state) { column_reader_vs_record_reader(state, 1); }
+void BM_ColumnReaderVsRecordReaderNavCsv2Threads(benchmark::State& state) { column_reader_vs_record_reader(state, 2); }
+
 }  // namespace
 
+BENCHMARK(BM_ColumnReaderVsRecordReaderNavCsv)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ColumnReaderVsRecordReaderNavCsv2Threads)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadGpfpd)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReadGpfpdAuto)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReadNavCsv)->Unit(benchmark::kMillisecond);

@@ -112,7 +112,7 @@ drivers::formats::ParsedRecord read_record_file(const std::string& path, drivers
   in.seekg(0, std::ios::beg);
   drivers::formats::RecordReader reader(format, options);
   reader.expect_lines(size / 64 + 16);
-  Progress progress("reading " + path, size, 64u << 20);
+  Progress progress("reading " + path, size, 50u << 20);
   std::string chunk(4u << 20, '\0');
   std::size_t done = 0;
   while (in) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <future>
 #include <iostream>
 #include <optional>
 #include <span>
@@ -90,7 +91,7 @@ int analyze_imu(int argc, char** argv) {
   std::vector<core::TurntableRow> rows;
   {
     const std::string text = read_file(path);
-    Progress progress("reading " + path, text.size(), 64u << 20);
+    Progress progress("reading " + path, text.size(), 50u << 20);
     drivers::formats::TurntableRecordReadOptions opt;
     opt.progress = [&](std::size_t done, std::size_t) { progress.update(done); };
     try {
@@ -623,10 +624,16 @@ int analyze_nav(int argc, char** argv) {
   const auto format = f.count("--format") ? parse_format_flag("--format", f["--format"]) : drivers::formats::Format::Auto;
   const auto opt = read_options(f);
   const bool week_given = f.count("--sbg-week") > 0;
-  NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
-
+  // The truth and every terminal record are parsed side by side, one thread
+  // each (the files are independent); errors surface in input order.
+  const std::string truth_path = f["--truth"];
+  auto truth_read = std::async(std::launch::async, [&] { return read_nav(truth_path, drivers::formats::Format::Auto, opt); });
+  std::vector<std::future<NavFile>> reads;
+  for (const auto& path : terminals)
+    reads.push_back(std::async(std::launch::async, [&opt, &format, path] { return read_nav(path, format, opt); }));
+  NavFile truth = truth_read.get();
   std::vector<NavFile> files;
-  for (const auto& path : terminals) files.push_back(read_nav(path, format, opt));
+  for (auto& r : reads) files.push_back(r.get());
   // An sbgCenter record takes its week from the other side (the truth from the first terminal that has one).
   for (const auto& t : files) take_sbg_week(truth, t, week_given);
   for (auto& t : files) take_sbg_week(t, truth, week_given);
