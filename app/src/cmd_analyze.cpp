@@ -3,16 +3,15 @@
 // independent tools. JSON keeps full precision in the contract's units; the
 // table view rounds each value to its uncertainty (JJF 1059.1).
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <fstream>
+#include <future>
 #include <iostream>
-#include <map>
 #include <optional>
-#include <set>
 #include <span>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cli.hpp"
@@ -21,6 +20,8 @@
 #include "navcal/core/record_compare.hpp"
 #include "navcal/core/turntable_analysis.hpp"
 #include "navcal/core/units.hpp"
+#include "navcal/drivers/formats/csv_columns.hpp"
+#include "navcal/drivers/formats/time_tags.hpp"
 #include "navcal/drivers/formats/turntable_record.hpp"
 
 namespace navcal::cli {
@@ -90,7 +91,7 @@ int analyze_imu(int argc, char** argv) {
   std::vector<core::TurntableRow> rows;
   {
     const std::string text = read_file(path);
-    Progress progress("reading " + path, text.size(), 64u << 20);
+    Progress progress("reading " + path, text.size(), 50u << 20);
     drivers::formats::TurntableRecordReadOptions opt;
     opt.progress = [&](std::size_t done, std::size_t) { progress.update(done); };
     try {
@@ -205,127 +206,73 @@ struct Series {
   std::vector<double> value;
   double first_t = 0, last_t = 0;
   double sample_interval_s = 0;
-  std::size_t first_line = 0;
 };
 
-std::optional<double> cell_number(std::string_view c) {
-  while (!c.empty() && (c.front() == ' ' || c.front() == '\t')) c.remove_prefix(1);
-  while (!c.empty() && (c.back() == ' ' || c.back() == '\t' || c.back() == '\r')) c.remove_suffix(1);
-  if (!c.empty() && c.front() == '+') c.remove_prefix(1);
-  double v = 0;
-  const auto [p, ec] = std::from_chars(c.data(), c.data() + c.size(), v, std::chars_format::general);
-  if (c.empty() || ec != std::errc() || p != c.data() + c.size() || !std::isfinite(v)) return std::nullopt;
-  return v;
-}
-
+/// One column of a CSV record with its time tags, through the formats library's
+/// column reader (the lines parsed on every core).
 Series read_column(const std::string& path, const std::string& column, const std::optional<std::string>& step_filter) {
-  const std::string text = read_file(path);
-  std::string_view s = text;
-  if (s.substr(0, 3) == "\xEF\xBB\xBF") s.remove_prefix(3);
-  Progress progress("reading " + path, s.size(), 64u << 20);
-  Series out;
-  out.value.reserve(static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')) + 1);
-  std::vector<double> times;
-  times.reserve(out.value.capacity());
-  std::vector<std::size_t> lines;
-  std::size_t pos = 0, line_no = 0;
-  bool header = false;
-  long c_val = -1, c_time = -1, c_week = -1, c_tow = -1, c_step = -1;
-  std::size_t ncells = 0;
-  std::vector<std::string_view> cells;
-  std::set<std::string> steps_seen;
-  std::string time_name;
-  std::optional<double> first_week;
-  while (pos < s.size()) {
-    std::size_t end = s.find('\n', pos);
-    if (end == std::string_view::npos) end = s.size();
-    std::string_view line = s.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
-    if ((line_no & 0xFFFF) == 0) progress.update(pos);
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (line.find_first_not_of(" \t") == std::string_view::npos || line.front() == '#') continue;
-    cells.clear();
-    for (std::size_t b = 0;;) {
-      const std::size_t c = line.find(',', b);
-      cells.push_back(line.substr(b, c == std::string_view::npos ? std::string_view::npos : c - b));
-      if (c == std::string_view::npos) break;
-      b = c + 1;
+  using drivers::formats::CsvColumnFile;
+  try {
+    const CsvColumnFile file(path);
+    const std::string at_header = path + ": line " + std::to_string(file.header_line()) + ": ";
+    const auto c_val = file.column(column);
+    if (!c_val) throw InputError(at_header + "the header has no column '" + column + "'");
+    const auto c_time = file.column("time_s"), c_week = file.column("gps_week"), c_tow = file.column("gps_tow_s");
+    if (!c_time && (!c_week || !c_tow))
+      throw InputError(at_header + "the header has no time column (time_s, or gps_week and gps_tow_s)");
+    const std::string time_name = c_time ? "time_s" : "gps_tow_s";
+    const auto c_step = file.column("step");
+    if (step_filter && !c_step) throw InputError(path + ": --step " + *step_filter + " given, but the header has no step column");
+
+    CsvColumnFile::Request q;
+    q.numeric = {*c_val};
+    if (c_time) q.numeric.push_back(*c_time);
+    else q.numeric.insert(q.numeric.end(), {*c_week, *c_tow});
+    q.text = c_step;
+    q.text_value = step_filter;
+    q.threads = std::max(1u, std::thread::hardware_concurrency());
+    Progress progress("reading " + path, file.size_bytes(), 50u << 20);
+    q.progress = [&](std::size_t done, std::size_t) { progress.update(done); };
+    CsvColumnFile::Result r = file.read(q);
+    progress.finish();
+    file.release_pages();
+    if (step_filter && r.rows() == 0) throw InputError(path + ": no rows of step '" + *step_filter + "'");
+    if (!step_filter && r.text_values.size() > 1) {
+      std::vector<std::string> steps = r.text_values;
+      std::sort(steps.begin(), steps.end());
+      std::string list;
+      for (const auto& st : steps) list += (list.empty() ? "" : ", ") + st;
+      throw InputError(path + ": the record holds several steps (" + list + "); choose one with --step NAME");
     }
-    if (!header) {
-      for (std::size_t i = 0; i < cells.size(); ++i) {
-        std::string_view n = cells[i];
-        while (!n.empty() && n.front() == ' ') n.remove_prefix(1);
-        while (!n.empty() && n.back() == ' ') n.remove_suffix(1);
-        const long li = static_cast<long>(i);
-        if (n == column) c_val = li;
-        if (n == "time_s") c_time = li;
-        if (n == "gps_week") c_week = li;
-        if (n == "gps_tow_s") c_tow = li;
-        if (n == "step") c_step = li;
-      }
-      if (c_val < 0) throw InputError(path + ": line " + std::to_string(line_no) + ": the header has no column '" + column + "'");
-      if (c_time < 0 && (c_week < 0 || c_tow < 0))
-        throw InputError(path + ": line " + std::to_string(line_no) + ": the header has no time column (time_s, or gps_week and gps_tow_s)");
-      time_name = c_time >= 0 ? "time_s" : "gps_tow_s";
-      if (step_filter && c_step < 0)
-        throw InputError(path + ": --step " + *step_filter + " given, but the header has no step column");
-      ncells = cells.size();
-      header = true;
-      continue;
+    Series out;
+    out.value = std::move(r.numeric[0]);
+    if (out.value.size() < 3) throw InputError(path + ": fewer than 3 samples of '" + column + "'");
+    // Time tags: time_s, or weeks relative to the first row's (a double keeps sub-µs resolution).
+    std::vector<double> t = std::move(r.numeric[1]);
+    if (!c_time) {
+      const std::vector<double>& tow = r.numeric[2];
+      const double week0 = t.front();
+      for (std::size_t i = 0; i < t.size(); ++i) t[i] = (t[i] - week0) * 604800.0 + tow[i];
+      r.numeric[2] = {};
     }
-    if (cells.size() != ncells)
-      throw InputError(path + ": line " + std::to_string(line_no) + ": " + std::to_string(cells.size()) + " cells, the header has " + std::to_string(ncells));
-    if (c_step >= 0) {
-      std::string_view st = cells[static_cast<std::size_t>(c_step)];
-      if (step_filter && st != *step_filter) continue;
-      if (!step_filter && (steps_seen.empty() || !steps_seen.count(std::string(st)))) steps_seen.emplace(st);
+    auto line_of = [&](std::size_t row) { return std::to_string(file.line_of_row(q, row)); };
+    out.first_t = t.front();
+    out.last_t = t.back();
+    out.sample_interval_s = (out.last_t - out.first_t) / static_cast<double>(t.size() - 1);
+    for (std::size_t i = 1; i < t.size(); ++i) {
+      const double d = t[i] - t[i - 1];
+      if (!(d > 0))
+        throw InputError(path + ": line " + line_of(i) + ", column " + time_name +
+                         ": time does not increase (unsorted or duplicated samples)");
+      if (std::abs(d - out.sample_interval_s) > 0.5 * out.sample_interval_s)
+        throw InputError(path + ": line " + line_of(i) + ", column " + time_name + ": interval " + plain(d) +
+                         " s against a mean of " + plain(out.sample_interval_s) +
+                         " s — a gap or lost samples; an Allan deviation needs an evenly sampled record");
     }
-    auto number = [&](long c, const std::string& name) {
-      const auto v = cell_number(cells[static_cast<std::size_t>(c)]);
-      if (!v)
-        throw InputError(path + ": line " + std::to_string(line_no) + ", column " + name + ": '" +
-                         std::string(cells[static_cast<std::size_t>(c)]) + "' is not a finite number");
-      return *v;
-    };
-    // Weeks relative to the first row's, so a double keeps sub-µs resolution.
-    double t = 0;
-    if (c_time >= 0) {
-      t = number(c_time, "time_s");
-    } else {
-      const double week = number(c_week, "gps_week");
-      if (!first_week) first_week = week;
-      t = (week - *first_week) * 604800.0 + number(c_tow, "gps_tow_s");
-    }
-    const double v = number(c_val, column);
-    if (!times.empty() && !(t > times.back()))
-      throw InputError(path + ": line " + std::to_string(line_no) + ", column " + time_name +
-                       ": time does not increase (unsorted or duplicated samples)");
-    times.push_back(t);
-    lines.push_back(line_no);
-    out.value.push_back(v);
+    return out;
+  } catch (const drivers::formats::CsvColumnError& e) {
+    throw InputError(e.what());
   }
-  progress.finish();
-  if (!header) throw InputError(path + ": no header line (an empty file?)");
-  if (step_filter && out.value.empty()) throw InputError(path + ": no rows of step '" + *step_filter + "'");
-  if (steps_seen.size() > 1) {
-    std::string list;
-    for (const auto& st : steps_seen) list += (list.empty() ? "" : ", ") + st;
-    throw InputError(path + ": the record holds several steps (" + list + "); choose one with --step NAME");
-  }
-  if (out.value.size() < 3) throw InputError(path + ": fewer than 3 samples of '" + column + "'");
-  out.first_t = times.front();
-  out.last_t = times.back();
-  out.sample_interval_s = (out.last_t - out.first_t) / static_cast<double>(times.size() - 1);
-  for (std::size_t i = 1; i < times.size(); ++i) {
-    const double d = times[i] - times[i - 1];
-    if (std::abs(d - out.sample_interval_s) > 0.5 * out.sample_interval_s)
-      throw InputError(path + ": line " + std::to_string(lines[i]) + ", column " + time_name + ": interval " + plain(d) +
-                       " s against a mean of " + plain(out.sample_interval_s) +
-                       " s — a gap or lost samples; an Allan deviation needs an evenly sampled record");
-  }
-  out.first_line = lines.front();
-  return out;
 }
 
 int analyze_allan(int argc, char** argv) {
@@ -444,10 +391,12 @@ int analyze_allan(int argc, char** argv) {
 struct NavFile {
   std::string path;
   drivers::formats::ParsedRecord record;
+  long sbg_week = 0;            ///< the GPS week of an sbgCenter export
+  std::string sbg_week_source;  ///< where that came from: "--sbg-week", the other record's path, or "none"
 };
 
 NavFile read_nav(const std::string& path, drivers::formats::Format format, const drivers::formats::ReadOptions& opt) {
-  NavFile f{path, read_record_file(path, format, opt)};
+  NavFile f{path, read_record_file(path, format, opt), opt.sbg_gps_week, "none"};
   if (f.record.nav.empty())
     throw InputError(path + ": no navigation epochs (" + std::string(drivers::formats::to_string(f.record.format)) +
                      " record with " + std::to_string(f.record.imu.size()) + " IMU samples, " +
@@ -458,6 +407,40 @@ NavFile read_nav(const std::string& path, drivers::formats::Format format, const
     std::cerr << std::endl;
   }
   return f;
+}
+
+/// "week W TOW S" of a time tag, for messages.
+std::string week_tow_text(core::GpsTimeNs t) {
+  const auto w = core::week_tow_from_gps_time(t);
+  return "week " + std::to_string(w.week) + " TOW " + plain(w.tow_s, 10) + " s";
+}
+
+/// An sbgCenter export carries GPS seconds of week without the week (it is read
+/// with week 0, or the --sbg-week given). Unless --sbg-week was given, it takes
+/// the week of the record it is compared with, when that one carries it: the
+/// week that puts the two spans over each other. Refuses when none does.
+void take_sbg_week(NavFile& sbg, const NavFile& other, bool week_given) {
+  if (sbg.record.format != drivers::formats::Format::Sbg || sbg.sbg_week_source != "none") return;
+  if (week_given) {
+    sbg.sbg_week_source = "--sbg-week";
+    return;
+  }
+  if (other.record.format == drivers::formats::Format::Sbg || other.record.nav.empty()) return;
+  auto& nav = sbg.record.nav;
+  const core::GpsTimeNs a = nav.front().t, b = nav.back().t;
+  const core::GpsTimeNs c = other.record.nav.front().t, d = other.record.nav.back().t;
+  const auto week = drivers::formats::week_overlapping(a, b, c, d);
+  if (!week)
+    throw InputError(sbg.path + ": an sbgCenter export carries GPS seconds of week without the week (here " + plain(core::seconds_between(0, a), 10) +
+                     " … " + plain(core::seconds_between(0, b), 10) + " s), and no GPS week puts them over the span of " + other.path +
+                     " (" + week_tow_text(c) + " … " + week_tow_text(d) +
+                     "): check that both records are of the same run, or give the week with --sbg-week WEEK");
+  const core::GpsTimeNs shift = static_cast<core::GpsTimeNs>(*week) * core::kSecondsPerWeek * core::kNsPerSecond;
+  for (auto& e : nav) e.t += shift;
+  sbg.sbg_week = *week;
+  sbg.sbg_week_source = other.path;
+  std::cerr << "navcal: " << sbg.path << ": GPS week " << *week << " taken from " << other.path
+            << " (an sbgCenter export has no week; --sbg-week sets it)" << std::endl;
 }
 
 json stats_json(const core::AxisStats& s, double scale) {
@@ -529,12 +512,21 @@ std::vector<std::string> with_uncertainty_flags(std::vector<std::string> own) {
   return own;
 }
 
+/// j[key] = {gps_week, from} for an sbgCenter export: the week its time tags
+/// were given and where it came from ("--sbg-week", the other record, "none").
+void put_sbg_week(json& j, const std::string& key, const NavFile& f) {
+  if (f.record.format != drivers::formats::Format::Sbg) return;
+  j[key] = {{"gps_week", f.sbg_week}, {"from", f.sbg_week_source}};
+}
+
 json run_json(const core::NavRunResult& r, const NavFile& f) {
   json j;
   j["terminal"] = f.path;
   j["format"] = std::string(drivers::formats::to_string(f.record.format));
   j["epochs"] = r.epochs;
   j["rejected_lines"] = f.record.stats.rejected_total();
+  put_sbg_week(j, "sbg_week", f);
+  j["error_frame"] = core::to_string(r.error_frame);
   j["dropped"] = {{"outside_reference", r.dropped_outside}, {"reference_gap", r.dropped_gap}, {"no_solution", r.dropped_no_solution}};
   const auto a = core::week_tow_from_gps_time(r.first_t), b = core::week_tow_from_gps_time(r.last_t);
   j["span"] = {{"first_gps_week", a.week}, {"first_tow_s", a.tow_s}, {"last_gps_week", b.week}, {"last_tow_s", b.tow_s}};
@@ -572,6 +564,12 @@ json run_json(const core::NavRunResult& r, const NavFile& f) {
   return j;
 }
 
+/// Which ENU frame the figures are in, for a reader.
+const char* frame_text(core::ErrorFrame f) {
+  return f == core::ErrorFrame::StationCentred ? "the station-centred ENU frame (fixed at the station)"
+                                               : "the local-level ENU frame at each epoch's reference position";
+}
+
 void run_table(std::ostream& os, const core::NavRunResult& r, const NavFile& f) {
   os << f.path << " (" << drivers::formats::to_string(f.record.format) << "): " << r.epochs << " epochs aligned, "
      << f.record.stats.rejected_total() << " rejected lines";
@@ -599,7 +597,8 @@ void run_table(std::ostream& os, const core::NavRunResult& r, const NavFile& f) 
   }
   t.row({"time offset", r.time_offset.observable ? plain(r.time_offset.offset_s, 4) + " ± " + plain(r.time_offset.u_s, 2) : "not observable",
          "", "", "", "s"});
-  os << t.str() << "(total: value ± U with its coverage factor; per axis: mean ± std of terminal − reference)\n";
+  os << t.str() << "(total: value ± U with its coverage factor; per axis: mean ± std of terminal − reference; position east/north/up, "
+                    "horizontal and vertical in " << frame_text(r.error_frame) << ")\n";
 }
 
 drivers::formats::ReadOptions read_options(Flags& f) {
@@ -624,10 +623,20 @@ int analyze_nav(int argc, char** argv) {
   if (terminals.empty()) throw UsageError("analyze nav needs at least one --terminal FILE");
   const auto format = f.count("--format") ? parse_format_flag("--format", f["--format"]) : drivers::formats::Format::Auto;
   const auto opt = read_options(f);
-  const NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
-
+  const bool week_given = f.count("--sbg-week") > 0;
+  // The truth and every terminal record are parsed side by side, one thread
+  // each (the files are independent); errors surface in input order.
+  const std::string truth_path = f["--truth"];
+  auto truth_read = std::async(std::launch::async, [&] { return read_nav(truth_path, drivers::formats::Format::Auto, opt); });
+  std::vector<std::future<NavFile>> reads;
+  for (const auto& path : terminals)
+    reads.push_back(std::async(std::launch::async, [&opt, &format, path] { return read_nav(path, format, opt); }));
+  NavFile truth = truth_read.get();
   std::vector<NavFile> files;
-  for (const auto& path : terminals) files.push_back(read_nav(path, format, opt));
+  for (auto& r : reads) files.push_back(r.get());
+  // An sbgCenter record takes its week from the other side (the truth from the first terminal that has one).
+  for (const auto& t : files) take_sbg_week(truth, t, week_given);
+  for (auto& t : files) take_sbg_week(t, truth, week_given);
   // All runs at once: the truth is checked and projected once, the runs share the cores.
   std::vector<std::span<const core::NavEpoch>> spans;
   for (const auto& t : files) spans.emplace_back(t.record.nav);
@@ -650,6 +659,7 @@ int analyze_nav(int argc, char** argv) {
   for (std::size_t i = 0; i < runs.size(); ++i) jruns.push_back(run_json(runs[i], files[i]));
   json j;
   j["truth"] = truth.path;
+  put_sbg_week(j, "truth_sbg_week", truth);
   j["runs"] = jruns;
   std::optional<core::NavPrecision> prec;
   if (runs.size() >= 2) {
@@ -705,8 +715,11 @@ int analyze_outage(int argc, char** argv) {
       if (!(a > 0)) throw UsageError("--at needs hold times > 0 s, e.g. 60,600,3600");
   }
   const auto opt = read_options(f);
-  const NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
-  const NavFile term = read_nav(f["--terminal"], format, opt);
+  const bool week_given = f.count("--sbg-week") > 0;
+  NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
+  NavFile term = read_nav(f["--terminal"], format, opt);
+  take_sbg_week(truth, term, week_given);
+  take_sbg_week(term, truth, week_given);
   if (f.count("--cut-tow")) {
     const double tow = parse_double("--cut-tow", f["--cut-tow"]);
     if (!(tow >= 0 && tow < 604800)) throw UsageError("--cut-tow must be a GPS time of week within [0, 604800) s");
@@ -724,7 +737,10 @@ int analyze_outage(int argc, char** argv) {
   }
   const auto cut = core::week_tow_from_gps_time(h.cut_t);
   json j = {{"truth", truth.path}, {"terminal", term.path}, {"cut_tow_s", cut.tow_s}, {"cut_gps_week", cut.week},
-            {"cut_detected", h.cut_detected}, {"rejected_lines", term.record.stats.rejected_total()}};
+            {"cut_detected", h.cut_detected}, {"rejected_lines", term.record.stats.rejected_total()},
+            {"error_frame", core::to_string(h.error_frame)}};
+  put_sbg_week(j, "truth_sbg_week", truth);
+  put_sbg_week(j, "sbg_week", term);
   json hold = json::array();
   for (const auto& p : h.hold) {
     json e = {{"after_s", p.after_s}, {"available", p.available}, {"epochs", p.epochs}};
@@ -752,14 +768,14 @@ int analyze_outage(int argc, char** argv) {
     if (!p.available) t.row({plain(p.after_s), "— (record does not reach it)", "", "", "", ""});
     else t.row({plain(p.after_s), value_text(p.error_3d_m, p.budget, 1.0), plain(p.horizontal_m, 5), plain(p.vertical_m, 5), plain(p.rms_3d_m, 5), plain(p.max_3d_m, 5)});
   }
-  std::cout << t.str();
+  std::cout << t.str() << "(horizontal and vertical in " << frame_text(h.error_frame) << ")\n";
   return 0;
 }
 
 int analyze_road(int argc, char** argv) {
   auto f = parse_flags(argc, argv, 3,
                        with_uncertainty_flags({"--reference", "--terminal", "--format", "--reference-format", "--lever-arm",
-                                               "--lever-arm-body", "--sbg-week", "--leap-seconds"}),
+                                               "--lever-arm-body", "--sbg-week", "--leap-seconds", "--error-frame"}),
                        {"--json"});
   if (!f.count("--reference")) throw UsageError("analyze road needs --reference REF");
   if (!f.count("--terminal")) throw UsageError("analyze road needs --terminal DUT");
@@ -767,6 +783,12 @@ int analyze_road(int argc, char** argv) {
   const auto ref_format = f.count("--reference-format") ? parse_format_flag("--reference-format", f["--reference-format"]) : drivers::formats::Format::Auto;
   core::RoadTestOptions ro;
   read_uncertainty_flags(f, ro.compare);
+  if (f.count("--error-frame")) {
+    const std::string fr = f["--error-frame"];
+    if (fr == "local") ro.compare.error_frame = core::ErrorFrame::LocalLevel;
+    else if (fr == "station") ro.compare.error_frame = core::ErrorFrame::StationCentred;
+    else throw UsageError("--error-frame must be local (the local level at each reference epoch) or station (fixed at the station)");
+  }
   if (f.count("--lever-arm")) {
     const auto l = parse_double_list("--lever-arm", f["--lever-arm"]);
     if (l.size() != 3) throw UsageError("--lever-arm needs three numbers E,N,U in metres, e.g. 0.5,0,1.2");
@@ -778,8 +800,11 @@ int analyze_road(int argc, char** argv) {
     ro.compare.lever_arm_b_m = {l[0], l[1], l[2]};
   }
   const auto opt = read_options(f);
-  const NavFile ref = read_nav(f["--reference"], ref_format, opt);
-  const NavFile dut = read_nav(f["--terminal"], format, opt);
+  const bool week_given = f.count("--sbg-week") > 0;
+  NavFile ref = read_nav(f["--reference"], ref_format, opt);
+  NavFile dut = read_nav(f["--terminal"], format, opt);
+  take_sbg_week(ref, dut, week_given);
+  take_sbg_week(dut, ref, week_given);
   core::RoadTestResult r;
   try {
     r = core::road_test(dut.record.nav, ref.record.nav, ro);
@@ -788,6 +813,7 @@ int analyze_road(int argc, char** argv) {
   }
   json j = run_json(r.run, dut);
   j["reference"] = ref.path;
+  put_sbg_week(j, "reference_sbg_week", ref);
   j["station"] = {{"lat_deg", core::rad_to_deg(r.station.lat_rad)}, {"lon_deg", core::rad_to_deg(r.station.lon_rad)}, {"height_m", r.station.height_m}};
   j["points"] = r.points;
   if (r.run.has_position) {
@@ -819,7 +845,8 @@ int analyze_road(int argc, char** argv) {
             << r.points << " points, mean speed " << plain(r.mean_speed_mps, 4) << " m/s\n";
   run_table(std::cout, r.run, dut);
   if (r.run.has_position)
-    std::cout << "position deviation (3): " << value_text(r.position_deviation_m, r.run.position.budget, 1.0) << " m\n";
+    std::cout << "position deviation (3): " << value_text(r.position_deviation_m, r.run.position.budget, 1.0)
+              << " m (a 3-D distance: the same in the station-centred frame of §7.2.5.2 as in any other)\n";
   if (r.run.has_attitude)
     std::cout << "attitude deviation (6): " << value_text(r.attitude_deviation_rad, r.run.attitude.budget, core::rad_to_deg(1.0))
               << " °\n";
