@@ -409,6 +409,18 @@ NavFile read_nav(const std::string& path, drivers::formats::Format format, const
   return f;
 }
 
+/// Several records parsed side by side, one thread each (the files are
+/// independent); the first failing one, in input order, is reported.
+std::vector<NavFile> read_navs(const std::vector<std::pair<std::string, drivers::formats::Format>>& inputs,
+                               const drivers::formats::ReadOptions& opt) {
+  std::vector<std::future<NavFile>> reads;
+  for (const auto& [path, format] : inputs)
+    reads.push_back(std::async(std::launch::async, [&opt, path, format] { return read_nav(path, format, opt); }));
+  std::vector<NavFile> files;
+  for (auto& r : reads) files.push_back(r.get());
+  return files;
+}
+
 /// "week W TOW S" of a time tag, for messages.
 std::string week_tow_text(core::GpsTimeNs t) {
   const auto w = core::week_tow_from_gps_time(t);
@@ -624,16 +636,11 @@ int analyze_nav(int argc, char** argv) {
   const auto format = f.count("--format") ? parse_format_flag("--format", f["--format"]) : drivers::formats::Format::Auto;
   const auto opt = read_options(f);
   const bool week_given = f.count("--sbg-week") > 0;
-  // The truth and every terminal record are parsed side by side, one thread
-  // each (the files are independent); errors surface in input order.
-  const std::string truth_path = f["--truth"];
-  auto truth_read = std::async(std::launch::async, [&] { return read_nav(truth_path, drivers::formats::Format::Auto, opt); });
-  std::vector<std::future<NavFile>> reads;
-  for (const auto& path : terminals)
-    reads.push_back(std::async(std::launch::async, [&opt, &format, path] { return read_nav(path, format, opt); }));
-  NavFile truth = truth_read.get();
-  std::vector<NavFile> files;
-  for (auto& r : reads) files.push_back(r.get());
+  std::vector<std::pair<std::string, drivers::formats::Format>> inputs{{f["--truth"], drivers::formats::Format::Auto}};
+  for (const auto& path : terminals) inputs.emplace_back(path, format);
+  std::vector<NavFile> files = read_navs(inputs, opt);
+  NavFile truth = std::move(files.front());
+  files.erase(files.begin());
   // An sbgCenter record takes its week from the other side (the truth from the first terminal that has one).
   for (const auto& t : files) take_sbg_week(truth, t, week_given);
   for (auto& t : files) take_sbg_week(t, truth, week_given);
@@ -716,8 +723,9 @@ int analyze_outage(int argc, char** argv) {
   }
   const auto opt = read_options(f);
   const bool week_given = f.count("--sbg-week") > 0;
-  NavFile truth = read_nav(f["--truth"], drivers::formats::Format::Auto, opt);
-  NavFile term = read_nav(f["--terminal"], format, opt);
+  auto both = read_navs({{f["--truth"], drivers::formats::Format::Auto}, {f["--terminal"], format}}, opt);
+  NavFile truth = std::move(both[0]);
+  NavFile term = std::move(both[1]);
   take_sbg_week(truth, term, week_given);
   take_sbg_week(term, truth, week_given);
   if (f.count("--cut-tow")) {
@@ -801,8 +809,9 @@ int analyze_road(int argc, char** argv) {
   }
   const auto opt = read_options(f);
   const bool week_given = f.count("--sbg-week") > 0;
-  NavFile ref = read_nav(f["--reference"], ref_format, opt);
-  NavFile dut = read_nav(f["--terminal"], format, opt);
+  auto both = read_navs({{f["--reference"], ref_format}, {f["--terminal"], format}}, opt);
+  NavFile ref = std::move(both[0]);
+  NavFile dut = std::move(both[1]);
   take_sbg_week(ref, dut, week_given);
   take_sbg_week(dut, ref, week_given);
   core::RoadTestResult r;
