@@ -91,7 +91,9 @@ TEST(TableItems, BiasMisalignmentAndAccelerometersAgreeWithTheTruth) {
     } else {
       ADD_FAILURE() << "unexpected result " << r.dump();
     }
-    EXPECT_NEAR(v, truth, U) << r.dump();
+    // U is a 95 % interval: with 21 results a correct estimator would leave one
+    // of them outside U in most runs. 1.5 U is about 3σ.
+    EXPECT_NEAR(v, truth, 1.5 * U) << r.dump();
   }
   EXPECT_EQ(counts["bias"], 3);
   EXPECT_EQ(counts["misalignment"], 6);
@@ -120,7 +122,8 @@ TEST(TableItems, MisalignmentSharesTheScaleFactorSteps) {
     if (r["item"] == "misalignment") {
       ++misalignment_rows;
       const auto [i, j] = kPairs.at(r["axis"].get<std::string>());
-      EXPECT_NEAR(r["value"].get<double>(), core::rad_to_arcsec(gyro_truth().misalignment_rad(i, j)), r["U"].get<double>())
+      EXPECT_NEAR(r["value"].get<double>(), core::rad_to_arcsec(gyro_truth().misalignment_rad(i, j)),
+                  1.5 * r["U"].get<double>())
           << r.dump();
     }
   EXPECT_EQ(misalignment_rows, 6);
@@ -217,7 +220,7 @@ TEST(JobResume, AnInterruptedJobContinuesAfterItsCompletedSteps) {
   EXPECT_GT(db::SampleStore(b.db).count_imu(id, "terminal.imu"), samples_before) << "nothing recorded was lost";
   for (const json results = b.service->results(id)["results"]; const auto& r : results)
     EXPECT_NEAR(r["value"].get<double>(), core::radps_to_dph(gyro_truth().bias_radps[axis_index(r["axis"])]),
-                r["U"].get<double>())
+                1.5 * r["U"].get<double>())
         << r.dump();
 }
 

@@ -309,7 +309,11 @@ TEST(ServeSystem, TwoVirtualStationsQueuesAndPriorities) {
   auto long_job = call(http::verb::post, "/api/v1/jobs", R"({"station": "virtual-1", "items": ["scale_factor"]})");
   ASSERT_EQ(long_job.status, 201) << long_job.body;
   const auto a = long_job.j()["id"].get<std::int64_t>();
-  const auto on2 = create("virtual-2", 0);
+  // on2: as long as a, so that the two stations' runs overlap however the two
+  // runners are scheduled on a loaded machine.
+  auto long_job_2 = call(http::verb::post, "/api/v1/jobs", R"({"station": "virtual-2", "items": ["scale_factor"]})");
+  ASSERT_EQ(long_job_2.status, 201) << long_job_2.body;
+  const auto on2 = long_job_2.j()["id"].get<std::int64_t>();
   const auto b = create("virtual-1", 0);
   const auto c = create("virtual-1", 5);
   const auto d = create("virtual-1", 9);
@@ -441,9 +445,11 @@ TEST(ServeSystem, KillNineDuringARecordingThenResume) {
   EXPECT_GT(call(http::verb::get, base + "/streams").j()["streams"][0]["count"].get<std::int64_t>(), committed);
   const json rows = call(http::verb::get, base + "/results").j()["results"];
   ASSERT_EQ(rows.size(), 3u) << rows.dump(2);
+  // The bias's U is Type A (the terminal's ARW over the dwells), a 95 % interval
+  // on each of three axes: checked at 1.5 U (about 3σ).
   for (const auto& r : rows) {
     const int axis = r["axis"] == "x" ? 0 : r["axis"] == "y" ? 1 : 2;
-    EXPECT_NEAR(r["value"].get<double>(), truth[axis].get<double>(), r["U"].get<double>()) << r.dump();
+    EXPECT_NEAR(r["value"].get<double>(), truth[axis].get<double>(), 1.5 * r["U"].get<double>()) << r.dump();
   }
   EXPECT_EQ(srv->stop(), 0);
   fs::remove_all(dir);
