@@ -104,7 +104,7 @@ TEST(JobRequest, PriorityIsAWholeNumberZeroToNine) {
   EXPECT_EQ(r.to_json()["priority"], 7);
   EXPECT_TRUE(r.has(Item::ScaleFactor));
   EXPECT_FALSE(r.has(Item::Bias));
-  for (const json bad : {json(10), json(-1), json(2.5), json("high"), json(nullptr)}) {
+  for (const json& bad : {json(10), json(-1), json(2.5), json("high"), json(nullptr)}) {
     p["priority"] = bad;
     EXPECT_EQ(refused_field(p), "/priority") << bad;
   }
