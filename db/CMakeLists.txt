@@ -5,6 +5,7 @@ add_library(navcal_db
   src/jobs.cpp
   src/samples.cpp
   src/results.cpp
+  src/prompts.cpp
   src/auth.cpp
   src/audit.cpp
 )

@@ -38,7 +38,8 @@ void ResultRepository::add(const std::vector<ResultRow>& rows) {
   Database::Transaction tx(*db_);
   auto st = db_->prepare(
       "INSERT INTO results (job_id, item, axis, quantity, value, unit, expanded_u, coverage_k, estimator_version,"
-      " params_json, record_hash, budget_json, created_at_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      " params_json, record_hash, budget_json, created_at_ms, run, after_s)"
+      " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   const std::int64_t now = detail::now_ms();
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
@@ -58,7 +59,9 @@ void ResultRepository::add(const std::vector<ResultRow>& rows) {
                                .bind(11, r.record_hash)
                                .bind(12, r.budget_json)
                                .bind(13, now)
-                               .run();
+                               .bind(14, r.run);
+                           bind_optional(st, 15, r.after_s);
+                           st.run();
                          });
   }
   tx.commit();
@@ -68,7 +71,7 @@ std::vector<ResultRow> ResultRepository::for_job(std::int64_t job_id) const {
   return detail::with_purpose("reading the results of job " + std::to_string(job_id), [&] {
     auto st = db_->prepare(
         "SELECT id, job_id, item, axis, quantity, value, unit, expanded_u, coverage_k, estimator_version,"
-        " params_json, record_hash, budget_json FROM results WHERE job_id = ? ORDER BY id");
+        " params_json, record_hash, budget_json, run, after_s FROM results WHERE job_id = ? ORDER BY id");
     st.bind(1, job_id);
     std::vector<ResultRow> out;
     while (st.step()) {
@@ -86,6 +89,8 @@ std::vector<ResultRow> ResultRepository::for_job(std::int64_t job_id) const {
       r.params_json = st.col_text(10);
       r.record_hash = st.col_text(11);
       r.budget_json = st.col_text(12);
+      r.run = static_cast<int>(st.col_int(13));
+      r.after_s = col_optional(st, 14);
       out.push_back(std::move(r));
     }
     return out;

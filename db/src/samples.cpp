@@ -13,6 +13,10 @@ namespace navcal::db {
 namespace {
 
 constexpr std::uint8_t kPayloadFormat = 1;
+constexpr std::uint8_t kNavPayloadFormat = 2;
+constexpr std::uint8_t kEventPayloadFormat = 3;
+constexpr std::size_t kNavColumns = 15;  // 3 time tags, lat, lon, h, v E/N/U, heading, pitch, roll, pdop, satellites, solution
+constexpr std::size_t kBytesPerEpoch = kNavColumns * 8;
 constexpr std::size_t kColumns = 10;  // 3 time tags, gyro x/y/z, accel x/y/z, temperature
 constexpr std::size_t kBytesPerSample = kColumns * 8;
 
@@ -54,8 +58,10 @@ void decode_into(std::span<const std::uint8_t> payload, std::int64_t n_stored, s
   const std::string where = "IMU block " + std::to_string(block_id);
   if (payload.empty()) throw DbError(where + " has an empty payload");
   if (payload[0] != kPayloadFormat) {
-    throw DbError(where + " has payload format " + std::to_string(payload[0]) + "; this navcal reads format " +
-                  std::to_string(kPayloadFormat));
+    if (payload[0] == kNavPayloadFormat || payload[0] == kEventPayloadFormat)
+      throw DbError(where + " holds " + (payload[0] == kNavPayloadFormat ? "navigation epochs" : "events") +
+                    ", not IMU samples: read it as such");
+    throw DbError(where + " has payload format " + std::to_string(payload[0]) + "; this navcal reads formats 1–3");
   }
   if ((payload.size() - 1) % kBytesPerSample != 0 ||
       (payload.size() - 1) / kBytesPerSample != static_cast<std::uint64_t>(n_stored)) {
@@ -80,6 +86,108 @@ void decode_into(std::span<const std::uint8_t> payload, std::int64_t n_stored, s
   }
 }
 
+std::vector<std::uint8_t> encode_nav(std::span<const core::NavEpoch> block) {
+  const std::size_t n = block.size();
+  std::vector<std::uint8_t> out(1 + kBytesPerEpoch * n);
+  out[0] = kNavPayloadFormat;
+  std::uint8_t* col = out.data() + 1;
+  auto put_int_column = [&](auto get) {
+    for (std::size_t i = 0; i < n; ++i) put_u64(col + 8 * i, static_cast<std::uint64_t>(static_cast<std::int64_t>(get(block[i]))));
+    col += 8 * n;
+  };
+  auto put_double_column = [&](auto get) {
+    for (std::size_t i = 0; i < n; ++i) put_u64(col + 8 * i, std::bit_cast<std::uint64_t>(static_cast<double>(get(block[i]))));
+    col += 8 * n;
+  };
+  put_int_column([](const core::NavEpoch& e) { return e.t; });
+  put_int_column([](const core::NavEpoch& e) { return e.host_steady_ns; });
+  put_int_column([](const core::NavEpoch& e) { return e.host_system_ns; });
+  put_double_column([](const core::NavEpoch& e) { return e.lat_rad; });
+  put_double_column([](const core::NavEpoch& e) { return e.lon_rad; });
+  put_double_column([](const core::NavEpoch& e) { return e.height_m; });
+  for (int a = 0; a < 3; ++a) put_double_column([a](const core::NavEpoch& e) { return e.v_enu_mps[a]; });
+  put_double_column([](const core::NavEpoch& e) { return e.heading_rad; });
+  put_double_column([](const core::NavEpoch& e) { return e.pitch_rad; });
+  put_double_column([](const core::NavEpoch& e) { return e.roll_rad; });
+  put_double_column([](const core::NavEpoch& e) { return e.pdop; });
+  put_int_column([](const core::NavEpoch& e) { return e.satellites; });
+  put_int_column([](const core::NavEpoch& e) { return static_cast<std::int64_t>(e.solution); });
+  return out;
+}
+
+void decode_nav_into(std::span<const std::uint8_t> payload, std::int64_t n_stored, std::int64_t block_id,
+                     core::GpsTimeNs t0, core::GpsTimeNs t1, std::vector<core::NavEpoch>& out) {
+  const std::string where = "record block " + std::to_string(block_id);
+  if (payload.empty()) throw DbError(where + " has an empty payload");
+  if (payload[0] != kNavPayloadFormat)
+    throw DbError(where + " has payload format " + std::to_string(payload[0]) + ", not navigation epochs (format 2)");
+  if ((payload.size() - 1) % kBytesPerEpoch != 0 ||
+      (payload.size() - 1) / kBytesPerEpoch != static_cast<std::uint64_t>(n_stored))
+    throw DbError(where + " is damaged: " + std::to_string(payload.size()) + " payload bytes for " +
+                  std::to_string(n_stored) + " epochs");
+  const std::size_t n = static_cast<std::size_t>(n_stored);
+  const std::uint8_t* base = payload.data() + 1;
+  auto at = [&](std::size_t column, std::size_t i) { return get_u64(base + 8 * (column * n + i)); };
+  auto dbl = [&](std::size_t column, std::size_t i) { return std::bit_cast<double>(at(column, i)); };
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto t = static_cast<core::GpsTimeNs>(at(0, i));
+    if (t < t0 || t > t1) continue;
+    core::NavEpoch e;
+    e.t = t;
+    e.host_steady_ns = static_cast<std::int64_t>(at(1, i));
+    e.host_system_ns = static_cast<std::int64_t>(at(2, i));
+    e.lat_rad = dbl(3, i);
+    e.lon_rad = dbl(4, i);
+    e.height_m = dbl(5, i);
+    e.v_enu_mps = {dbl(6, i), dbl(7, i), dbl(8, i)};
+    e.heading_rad = dbl(9, i);
+    e.pitch_rad = dbl(10, i);
+    e.roll_rad = dbl(11, i);
+    e.pdop = dbl(12, i);
+    e.satellites = static_cast<int>(static_cast<std::int64_t>(at(13, i)));
+    const auto sol = static_cast<std::int64_t>(at(14, i));
+    if (sol < 0 || sol > static_cast<std::int64_t>(core::NavSolution::RtkFixed))
+      throw DbError(where + " is damaged: epoch " + std::to_string(i) + " has solution code " + std::to_string(sol));
+    e.solution = static_cast<core::NavSolution>(sol);
+    out.push_back(e);
+  }
+}
+
+std::vector<std::uint8_t> encode_events(std::span<const SampleStore::Event> block) {
+  std::vector<std::uint8_t> out{kEventPayloadFormat};
+  for (const auto& e : block) {
+    std::uint8_t head[12];
+    put_u64(head, static_cast<std::uint64_t>(e.t_ns));
+    const auto len = static_cast<std::uint32_t>(e.json.size());
+    for (int k = 0; k < 4; ++k) head[8 + k] = static_cast<std::uint8_t>(len >> (8 * k));
+    out.insert(out.end(), head, head + 12);
+    out.insert(out.end(), e.json.begin(), e.json.end());
+  }
+  return out;
+}
+
+void decode_events_into(std::span<const std::uint8_t> payload, std::int64_t n_stored, std::int64_t block_id,
+                        std::vector<SampleStore::Event>& out) {
+  const std::string where = "record block " + std::to_string(block_id);
+  if (payload.empty() || payload[0] != kEventPayloadFormat)
+    throw DbError(where + " has payload format " + (payload.empty() ? std::string("(none)") : std::to_string(payload[0])) +
+                  ", not events (format 3)");
+  std::size_t at = 1;
+  for (std::int64_t i = 0; i < n_stored; ++i) {
+    if (payload.size() - at < 12) throw DbError(where + " is damaged: event " + std::to_string(i) + " is cut short");
+    SampleStore::Event e;
+    e.t_ns = static_cast<core::GpsTimeNs>(get_u64(payload.data() + at));
+    std::uint32_t len = 0;
+    for (int k = 0; k < 4; ++k) len |= static_cast<std::uint32_t>(payload[at + 8 + k]) << (8 * k);
+    at += 12;
+    if (payload.size() - at < len) throw DbError(where + " is damaged: event " + std::to_string(i) + " is cut short");
+    e.json.assign(reinterpret_cast<const char*>(payload.data() + at), len);
+    at += len;
+    out.push_back(std::move(e));
+  }
+  if (at != payload.size()) throw DbError(where + " is damaged: bytes after its last event");
+}
+
 }  // namespace
 
 std::int64_t SampleStore::append_imu(std::int64_t job_id, const std::string& stream,
@@ -91,6 +199,13 @@ std::int64_t SampleStore::append_imu(std::int64_t job_id, const std::string& str
     return a.device_time_ns < b.device_time_ns;
   });
   const auto payload = encode(block);
+  return append_block(job_id, stream, what, block.front().device_time_ns, block.back().device_time_ns,
+                      tmin->device_time_ns, tmax->device_time_ns, static_cast<std::int64_t>(block.size()), payload);
+}
+
+std::int64_t SampleStore::append_block(std::int64_t job_id, const std::string& stream, const std::string& what,
+                                       core::GpsTimeNs t_first, core::GpsTimeNs t_last, core::GpsTimeNs t_min,
+                                       core::GpsTimeNs t_max, std::int64_t n, const std::vector<std::uint8_t>& payload) {
   return detail::with_purpose("appending an " + what, [&] {
     // One statement: the next seq of the stream is taken and the row written
     // atomically, so concurrent appenders (even on other connections) cannot collide.
@@ -101,11 +216,11 @@ std::int64_t SampleStore::append_imu(std::int64_t job_id, const std::string& str
         " FROM imu_blocks WHERE job_id = ?1 AND stream = ?2");
     st.bind(1, job_id)
         .bind(2, stream)
-        .bind(3, block.front().device_time_ns)
-        .bind(4, block.back().device_time_ns)
-        .bind(5, tmin->device_time_ns)
-        .bind(6, tmax->device_time_ns)
-        .bind(7, static_cast<std::int64_t>(block.size()))
+        .bind(3, t_first)
+        .bind(4, t_last)
+        .bind(5, t_min)
+        .bind(6, t_max)
+        .bind(7, n)
         .bind_blob(8, payload.data(), payload.size())
         .bind(9, detail::now_ms())
         .run();
@@ -127,6 +242,53 @@ std::vector<core::ImuSample> SampleStore::read_imu(std::int64_t job_id, const st
   });
   return out;
 }
+
+std::int64_t SampleStore::append_nav(std::int64_t job_id, const std::string& stream,
+                                     std::span<const core::NavEpoch> block) {
+  const std::string what = "navigation block for job " + std::to_string(job_id) + " stream '" + stream + "'";
+  if (stream.empty()) throw DbError("cannot append a " + what + ": the stream needs a name");
+  if (block.empty()) throw DbError("cannot append a " + what + " without epochs");
+  auto [tmin, tmax] = std::minmax_element(block.begin(), block.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  return append_block(job_id, stream, what, block.front().t, block.back().t, tmin->t, tmax->t,
+                      static_cast<std::int64_t>(block.size()), encode_nav(block));
+}
+
+std::vector<core::NavEpoch> SampleStore::read_nav(std::int64_t job_id, const std::string& stream, core::GpsTimeNs t0,
+                                                  core::GpsTimeNs t1) const {
+  std::vector<core::NavEpoch> out;
+  if (t1 < t0) return out;
+  detail::with_purpose("reading navigation epochs of job " + std::to_string(job_id) + " stream '" + stream + "'", [&] {
+    auto st = db_->prepare(
+        "SELECT id, n, payload FROM imu_blocks"
+        " WHERE job_id = ? AND stream = ? AND t_max_ns >= ? AND t_min_ns <= ? ORDER BY seq");
+    st.bind(1, job_id).bind(2, stream).bind(3, t0).bind(4, t1);
+    while (st.step()) decode_nav_into(st.col_blob_view(2), st.col_int(1), st.col_int(0), t0, t1, out);
+  });
+  return out;
+}
+
+std::int64_t SampleStore::append_events(std::int64_t job_id, const std::string& stream, std::span<const Event> block) {
+  const std::string what = "event block for job " + std::to_string(job_id) + " stream '" + stream + "'";
+  if (stream.empty()) throw DbError("cannot append an " + what + ": the stream needs a name");
+  if (block.empty()) throw DbError("cannot append an " + what + " without events");
+  for (const auto& e : block)
+    if (e.json.size() > 1'000'000) throw DbError("cannot append an " + what + ": an event of over 1 MB");
+  auto [tmin, tmax] = std::minmax_element(block.begin(), block.end(), [](const auto& a, const auto& b) { return a.t_ns < b.t_ns; });
+  return append_block(job_id, stream, what, block.front().t_ns, block.back().t_ns, tmin->t_ns, tmax->t_ns,
+                      static_cast<std::int64_t>(block.size()), encode_events(block));
+}
+
+std::vector<SampleStore::Event> SampleStore::read_events(std::int64_t job_id, const std::string& stream) const {
+  std::vector<Event> out;
+  detail::with_purpose("reading events of job " + std::to_string(job_id) + " stream '" + stream + "'", [&] {
+    auto st = db_->prepare("SELECT id, n, payload FROM imu_blocks WHERE job_id = ? AND stream = ? ORDER BY seq");
+    st.bind(1, job_id).bind(2, stream);
+    while (st.step()) decode_events_into(st.col_blob_view(2), st.col_int(1), st.col_int(0), out);
+  });
+  return out;
+}
+
+std::int64_t SampleStore::count(std::int64_t job_id, const std::string& stream) const { return count_imu(job_id, stream); }
 
 std::int64_t SampleStore::count_imu(std::int64_t job_id, const std::string& stream) const {
   return detail::with_purpose("counting IMU samples of job " + std::to_string(job_id), [&] {

@@ -149,9 +149,34 @@ ALTER TABLE jobs ADD COLUMN revision INTEGER NOT NULL DEFAULT 0;
 CREATE INDEX jobs_queue ON jobs (station, state, priority DESC, id);
 )sql";
 
+// v3. The record holds navigation epochs and events besides IMU samples (the
+// payload's first byte says which; see SampleStore); results say their run and
+// hold time; the prompts a job puts to a person, and their answers.
+constexpr std::string_view kV3 = R"sql(
+ALTER TABLE results ADD COLUMN run INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE results ADD COLUMN after_s REAL;
+CREATE TABLE prompts (
+  job_id         INTEGER NOT NULL REFERENCES jobs (id),
+  id             TEXT    NOT NULL CHECK (id <> ''),
+  text           TEXT    NOT NULL,
+  choices_json   TEXT    NOT NULL,
+  asked_at_ms    INTEGER NOT NULL,
+  answer         TEXT,
+  remark         TEXT    NOT NULL DEFAULT '',
+  answered_by    TEXT    NOT NULL DEFAULT '',
+  answered_at_ms INTEGER NOT NULL DEFAULT 0,
+  PRIMARY KEY (job_id, id)
+);
+CREATE TRIGGER prompts_answer_once BEFORE UPDATE ON prompts WHEN OLD.answer IS NOT NULL
+BEGIN SELECT RAISE(ABORT, 'prompts: an answer is never rewritten'); END;
+CREATE TRIGGER prompts_never_deleted BEFORE DELETE ON prompts
+BEGIN SELECT RAISE(ABORT, 'prompts: a prompt is never deleted'); END;
+)sql";
+
 constexpr std::array kMigrations = {
     Migration{1, "jobs, steps, IMU record store, results, users/tokens/sessions, settings, audit log", kV1},
     Migration{2, "job priority, the per-station queue index, job revision", kV2},
+    Migration{3, "navigation and event streams, result run and hold time, operator prompts", kV3},
 };
 
 }  // namespace

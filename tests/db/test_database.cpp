@@ -4,7 +4,16 @@
 namespace navcal::db::test {
 namespace {
 
-using DatabaseTest = DbTest;
+class DatabaseTest : public DbTest {
+ protected:
+  /// Takes the file back to schema v2 as that release wrote it.
+  void take_back_to_v2() {
+    db->exec("DROP TABLE prompts");
+    db->exec("ALTER TABLE results DROP COLUMN run");
+    db->exec("ALTER TABLE results DROP COLUMN after_s");
+    db->exec("DELETE FROM schema_migrations WHERE version >= 3");
+  }
+};
 
 TEST_F(DatabaseTest, FileDatabaseRunsInWalModeWithSynchronousFull) {
   // Guards the durability settings the technical record relies on (DESIGN "Data").
@@ -18,9 +27,9 @@ TEST_F(DatabaseTest, FileDatabaseRunsInWalModeWithSynchronousFull) {
 
 TEST_F(DatabaseTest, NewFileIsAtTheLatestSchemaVersion) {
   EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
-  EXPECT_EQ(db->schema_version(), 2);
+  EXPECT_EQ(db->schema_version(), 3);
   for (const char* table : {"jobs", "job_steps", "imu_blocks", "results", "users", "tokens", "sessions", "settings",
-                            "audit_log", "schema_migrations"}) {
+                            "audit_log", "schema_migrations", "prompts"}) {
     auto st = db->prepare("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = ?");
     st.bind(1, table);
     ASSERT_TRUE(st.step());
@@ -32,12 +41,13 @@ TEST_F(DatabaseTest, ReopeningAnExistingFileAppliesNothing) {
   const auto applied_at = scalar(*db, "SELECT applied_at_ms FROM schema_migrations WHERE version = 1");
   const auto id = JobRepository(db).create("st1", "{}", "alice");
   reopen();
-  EXPECT_EQ(db->schema_version(), 2);
-  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 2);
+  const int latest = Database::latest_schema_version();
+  EXPECT_EQ(db->schema_version(), latest);
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), latest);
   EXPECT_EQ(scalar(*db, "SELECT applied_at_ms FROM schema_migrations WHERE version = 1"), applied_at);
   ASSERT_TRUE(JobRepository(db).get(id).has_value()) << "data survives reopen";
   reopen();
-  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 2);
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), latest);
 }
 
 // A database of the previous version (v1: jobs without a priority) opened by this
@@ -47,13 +57,14 @@ TEST_F(DatabaseTest, VersionOneFileIsMigratedKeepingItsJobs) {
   const auto a = jobs.create("st1", R"({"items":["scale_factor"]})", "alice");
   jobs.set_state(a, "done", "14 results");
   const auto b = jobs.create("st1", "{}", "bob");
-  // Take the file back to v1 as the previous release wrote it.
+  // Take the file back to v1 as that release wrote it.
+  take_back_to_v2();
   db->exec("DROP INDEX jobs_queue");
   db->exec("ALTER TABLE jobs DROP COLUMN priority");
   db->exec("ALTER TABLE jobs DROP COLUMN revision");
   db->exec("DELETE FROM schema_migrations WHERE version = 2");
   reopen();
-  EXPECT_EQ(db->schema_version(), 2);
+  EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
   JobRepository after(db);
   ASSERT_TRUE(after.get(a).has_value());
   EXPECT_EQ(after.get(a)->state, "done");
@@ -62,6 +73,31 @@ TEST_F(DatabaseTest, VersionOneFileIsMigratedKeepingItsJobs) {
   EXPECT_EQ(after.next_queued("st1")->id, b);
   const auto c = after.create("st1", "{}", "carol", 5);
   EXPECT_EQ(after.next_queued("st1")->id, c) << "the migrated queue orders by priority";
+}
+
+// A v2 database (results without run or hold time, no prompts) opened by this
+// one: v3 is applied once and every result is kept, as not per run.
+TEST_F(DatabaseTest, VersionTwoFileIsMigratedKeepingItsResults) {
+  const auto job = JobRepository(db).create("st1", "{}", "alice");
+  ResultRow r;
+  r.job_id = job;
+  r.item = "bias";
+  r.axis = "x";
+  r.quantity = "bias_dph";
+  r.value = 0.25;
+  r.U = 0.01;
+  ResultRepository(db).add({r});
+  take_back_to_v2();
+  reopen();
+  EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
+  const auto rows = ResultRepository(db).for_job(job);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].value, 0.25);
+  EXPECT_EQ(rows[0].run, 0);
+  EXPECT_TRUE(std::isnan(rows[0].after_s));
+  PromptRepository prompts(db);
+  prompts.ask({job, "appearance.case", "Case intact?", R"(["pass","fail"])"});
+  EXPECT_TRUE(prompts.answer(job, "appearance.case", "pass", "", "alice"));
 }
 
 TEST_F(DatabaseTest, FileFromANewerSchemaIsRefused) {

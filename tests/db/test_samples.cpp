@@ -1,6 +1,8 @@
 // The raw IMU record store.
 #include "test_support.hpp"
 
+#include <cstring>
+
 namespace navcal::db::test {
 namespace {
 
@@ -198,6 +200,110 @@ TEST_F(SamplesTest, EvidenceTablesRefuseUpdateAndDelete) {
     EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM " + table), 1) << table;
   }
   EXPECT_EQ(store.count_imu(job, "imu"), 2);
+}
+
+std::vector<core::NavEpoch> make_nav(core::GpsTimeNs t0, int n) {
+  std::vector<core::NavEpoch> out;
+  for (int i = 0; i < n; ++i) {
+    core::NavEpoch e;
+    e.t = t0 + i * 10'000'000LL;
+    e.lat_rad = 0.6964 + 1e-9 * i;
+    e.lon_rad = 2.0315 - 1e-9 * i;
+    e.height_m = 50.0 + 0.001 * i;
+    e.v_enu_mps = {0.1 * i, -0.2, 0.0};
+    e.heading_rad = 0.5;
+    e.pitch_rad = i == 1 ? core::NavEpoch::kNaN : 0.01;
+    e.roll_rad = -0.0;
+    e.solution = i % 2 ? core::NavSolution::InertialOnly : core::NavSolution::RtkFixed;
+    e.satellites = i == 2 ? -1 : 12;
+    e.host_steady_ns = 1000 + i;
+    e.host_system_ns = 2000 + i;
+    out.push_back(e);
+  }
+  return out;
+}
+
+TEST_F(SamplesTest, NavigationEpochsRoundTripBitExactly) {
+  const auto block = make_nav(1'400'000'000'000'000'000, 50);
+  store.append_nav(job, "terminal.nav", block);
+  const auto back = store.read_nav(job, "terminal.nav", block[10].t, block[19].t);
+  ASSERT_EQ(back.size(), 10u);
+  for (std::size_t i = 0; i < back.size(); ++i) {
+    const auto& a = back[i];
+    const auto& b = block[i + 10];
+    EXPECT_EQ(a.t, b.t);
+    EXPECT_EQ(std::memcmp(&a.lat_rad, &b.lat_rad, sizeof(double)), 0);
+    EXPECT_EQ(a.v_enu_mps.x(), b.v_enu_mps.x());
+    EXPECT_EQ(a.solution, b.solution);
+    EXPECT_EQ(a.satellites, b.satellites);
+    EXPECT_EQ(a.host_system_ns, b.host_system_ns);
+  }
+  const auto all = store.read_nav(job, "terminal.nav", 0, std::numeric_limits<std::int64_t>::max());
+  ASSERT_EQ(all.size(), 50u);
+  EXPECT_TRUE(std::isnan(all[1].pitch_rad));
+  EXPECT_TRUE(std::signbit(all[0].roll_rad));
+  EXPECT_EQ(all[2].satellites, -1);
+  EXPECT_EQ(store.count(job, "terminal.nav"), 50);
+}
+
+TEST_F(SamplesTest, AStreamIsReadOnlyAsTheKindItHolds) {
+  store.append_nav(job, "terminal.nav", make_nav(1000, 3));
+  store.append_imu(job, "terminal.imu", make_block(1000, 3));
+  try {
+    store.read_imu(job, "terminal.nav", 0, 1'000'000'000'000);
+    FAIL() << "navigation epochs read as IMU samples";
+  } catch (const DbError& e) {
+    EXPECT_NE(std::string(e.what()).find("navigation epochs"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(store.read_nav(job, "terminal.imu", 0, 1'000'000'000'000), DbError);
+  EXPECT_THROW(store.read_events(job, "terminal.imu"), DbError);
+}
+
+TEST_F(SamplesTest, EventsRoundTripAndTheRecordHashCoversEveryStream) {
+  const std::vector<SampleStore::Event> ev = {{100, R"({"prompt":"appearance.case","text":"外壳完好"})"},
+                                              {250, R"({"answer":"pass","remark":""})"}};
+  const auto h0 = store.record_hash(job);
+  store.append_events(job, "operator", ev);
+  const auto h1 = store.record_hash(job);
+  EXPECT_NE(h0, h1);
+  EXPECT_EQ(h1, recompute_record_hash(*db, job)) << "the documented layout covers event blocks";
+  store.append_nav(job, "terminal.nav", make_nav(1000, 4));
+  const auto h2 = store.record_hash(job);
+  EXPECT_NE(h1, h2);
+  EXPECT_EQ(h2, recompute_record_hash(*db, job));
+  const auto back = store.read_events(job, "operator");
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[0].t_ns, 100);
+  EXPECT_EQ(back[0].json, ev[0].json);
+  EXPECT_EQ(back[1].json, ev[1].json);
+  const auto streams = store.streams(job);
+  ASSERT_EQ(streams.size(), 2u);
+  EXPECT_EQ(streams[0].name, "operator");
+  EXPECT_EQ(streams[0].count, 2);
+  EXPECT_EQ(streams[1].name, "terminal.nav");
+  EXPECT_EQ(streams[1].count, 4);
+}
+
+TEST_F(SamplesTest, PromptsAreAskedOnceAndAnsweredOnce) {
+  PromptRepository prompts(db);
+  prompts.ask({job, "appearance.case", "Case intact?", R"(["pass","fail"])"});
+  prompts.ask({job, "appearance.case", "asked again on resume", R"(["pass","fail"])"});
+  prompts.ask({job, "appearance.label", "Label legible?", R"(["pass","fail"])"});
+  auto all = prompts.for_job(job);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].text, "Case intact?") << "a second ask keeps the first";
+  EXPECT_FALSE(all[0].answered);
+  EXPECT_TRUE(prompts.answer(job, "appearance.case", "fail", "dent on the left side", "olga"));
+  EXPECT_FALSE(prompts.answer(job, "appearance.case", "pass", "", "mallory")) << "answered once";
+  EXPECT_FALSE(prompts.answer(job, "no.such", "pass", "", "olga"));
+  const auto p = prompts.get(job, "appearance.case");
+  ASSERT_TRUE(p.has_value());
+  EXPECT_TRUE(p->answered);
+  EXPECT_EQ(p->answer, "fail");
+  EXPECT_EQ(p->remark, "dent on the left side");
+  EXPECT_EQ(p->answered_by, "olga");
+  EXPECT_THROW(db->exec("UPDATE prompts SET answer = 'pass' WHERE id = 'appearance.case'"), DbError);
+  EXPECT_THROW(db->exec("DELETE FROM prompts"), DbError);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // synchronous=FULL; nothing that is evidence (samples, results, audit) is
 // updated in place.
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <span>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "navcal/core/imu_sample.hpp"
+#include "navcal/core/nav_epoch.hpp"
 #include "navcal/db/database.hpp"
 
 namespace navcal::db {
@@ -91,10 +93,31 @@ class SampleStore {
   explicit SampleStore(std::shared_ptr<Database> db) : db_(std::move(db)) {}
   /// Appends one block (samples in arrival order). Returns the block id.
   std::int64_t append_imu(std::int64_t job_id, const std::string& stream, std::span<const core::ImuSample> block);
-  /// Samples whose device time is in [t0, t1], in stored order.
+  /// Samples whose device time is in [t0, t1], in stored order. Throws DbError
+  /// for a stream that holds another kind of data (navigation epochs, events).
   std::vector<core::ImuSample> read_imu(std::int64_t job_id, const std::string& stream,
                                         core::GpsTimeNs t0, core::GpsTimeNs t1) const;
   std::int64_t count_imu(std::int64_t job_id, const std::string& stream) const;
+
+  /// Appends one block of navigation epochs (payload format 2). Returns the block id.
+  std::int64_t append_nav(std::int64_t job_id, const std::string& stream, std::span<const core::NavEpoch> block);
+  /// Epochs whose time tag is in [t0, t1], in stored order (throws DbError for
+  /// a stream of another kind).
+  std::vector<core::NavEpoch> read_nav(std::int64_t job_id, const std::string& stream, core::GpsTimeNs t0,
+                                       core::GpsTimeNs t1) const;
+
+  /// One event of an `operator` or `environment` stream: a time tag and a JSON
+  /// object (what was asked and answered, what was measured).
+  struct Event {
+    core::GpsTimeNs t_ns = 0;
+    std::string json;
+  };
+  /// Appends one block of events (payload format 3). Returns the block id.
+  std::int64_t append_events(std::int64_t job_id, const std::string& stream, std::span<const Event> block);
+  /// Every event of the stream, in stored order.
+  std::vector<Event> read_events(std::int64_t job_id, const std::string& stream) const;
+  /// Samples, epochs or events of one stream.
+  std::int64_t count(std::int64_t job_id, const std::string& stream) const;
   /// SHA-256 (hex) over every block of the job's record in order: ties results to data.
   ///
   /// Recomputable by a third party from the imu_blocks table alone:
@@ -113,6 +136,14 @@ class SampleStore {
   ///   i64 device_time_ns, i64 host_steady_ns, i64 host_system_ns,
   ///   f64 gyro x, f64 gyro y, f64 gyro z [rad/s], f64 accel x, y, z [m/s²],
   ///   f64 temperature [°C]; f64 = IEEE-754 binary64 bit pattern (NaN kept as stored).
+  ///
+  /// Payload, format 2 (navigation epochs, n = (bytes − 1) / 120), columns of n values:
+  ///   i64 t_ns, i64 host_steady_ns, i64 host_system_ns, f64 lat [rad], f64 lon [rad],
+  ///   f64 height [m], f64 v_east, v_north, v_up [m/s], f64 heading, pitch, roll [rad],
+  ///   f64 pdop, i64 satellites (−1: not given), i64 solution (core::NavSolution's value).
+  ///
+  /// Payload, format 3 (events), n events one after another:
+  ///   i64 t_ns, u32 byte length, that many bytes of UTF-8 JSON text.
   std::string record_hash(std::int64_t job_id) const;
 
   /// One stream of a job's record: its sample count and the SHA-256 of its
@@ -126,6 +157,38 @@ class SampleStore {
   core::GpsTimeNs latest_time_ns() const;
   /// Every stream the job has recorded, by name.
   std::vector<StreamSummary> streams(std::int64_t job_id) const;
+
+ private:
+  std::int64_t append_block(std::int64_t job_id, const std::string& stream, const std::string& what,
+                            core::GpsTimeNs t_first, core::GpsTimeNs t_last, core::GpsTimeNs t_min, core::GpsTimeNs t_max,
+                            std::int64_t n, const std::vector<std::uint8_t>& payload);
+  std::shared_ptr<Database> db_;
+};
+
+// ---- operator prompts -----------------------------------------------------------------
+/// A question a job puts to a person (an appearance check line, a re-mount on a
+/// real station); the job waits in `awaiting_operator` until it is answered.
+struct PromptRow {
+  std::int64_t job_id = 0;
+  std::string id;            ///< unique within the job ("appearance.case", "mount.3")
+  std::string text;
+  std::string choices_json;  ///< JSON array of the allowed answers (["pass", "fail"])
+  std::int64_t asked_at_ms = 0;
+  bool answered = false;
+  std::string answer, remark, answered_by;
+  std::int64_t answered_at_ms = 0;
+};
+
+class PromptRepository {
+ public:
+  explicit PromptRepository(std::shared_ptr<Database> db) : db_(std::move(db)) {}
+  /// Asks (no-op when the job already has a prompt of that id: a resumed job asks again only what is unanswered).
+  void ask(const PromptRow& p);
+  std::vector<PromptRow> for_job(std::int64_t job_id) const;
+  std::optional<PromptRow> get(std::int64_t job_id, const std::string& id) const;
+  /// Compare-and-set: records the answer only if the prompt is still open; false otherwise.
+  bool answer(std::int64_t job_id, const std::string& id, const std::string& answer, const std::string& remark,
+              const std::string& by);
 
  private:
   std::shared_ptr<Database> db_;
@@ -146,6 +209,8 @@ struct ResultRow {
   std::string params_json;
   std::string record_hash;
   std::string budget_json; ///< the uncertainty budget's components
+  int run = 0;             ///< the run (1, 2, 3) of a per-run result; 0 when not per run
+  double after_s = std::numeric_limits<double>::quiet_NaN();  ///< hold time after a GNSS cut; NaN when none
 };
 
 class ResultRepository {
