@@ -312,6 +312,74 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
 
+  /jobs/{id}/prompts:
+    get:
+      tags: [jobs]
+      operationId: getJobPrompts
+      summary: The prompts the job has put to the operator, in the order asked.
+      description: |
+        A job waits in `awaiting_operator` while one of its prompts is open; each
+        prompt is also sent as a WebSocket `prompt` message (topic `jobs`). The
+        appearance item (§7.2.1) asks its checklist this way; a virtual station
+        re-mounts the terminal by itself, a person always answers the checklist.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The prompts.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job_id, prompts]
+                properties:
+                  job_id: {type: integer, format: int64}
+                  prompts:
+                    type: array
+                    items: {$ref: '#/components/schemas/Prompt'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+  /jobs/{id}/prompts/{pid}:
+    post:
+      tags: [jobs]
+      operationId: answerJobPrompt
+      summary: Answers an open prompt; the job runs on (role operator or above).
+      description: |
+        The answer must be one of the prompt's `choices`. An answer is final: a
+        second answer is refused with 409. The answer and remark go on the job's
+        `operator` stream and are audited.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+        - name: pid
+          in: path
+          required: true
+          description: The prompt's id, e.g. `appearance.case`.
+          schema: {type: string}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [answer]
+              properties:
+                answer: {type: string, description: One of the prompt's choices.}
+                remark: {type: string, maxLength: 2000}
+      responses:
+        '200':
+          description: The answered prompt.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Prompt'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+
   /jobs/{id}/streams:
     get:
       tags: [jobs]
@@ -412,7 +480,7 @@ paths:
 
         On connect the server sends `HelloMessage`. The default subscription is
         `jobs` and `stations`; a `SubscribeMessage` replaces it and is answered by a
-        `ResultMessage` with the same `id`. Topics: `jobs` → `job.updated`,
+        `ResultMessage` with the same `id`. Topics: `jobs` → `job.updated` and `prompt`,
         `stations` → `station.updated`, `samples` → `sample` (decimated live samples).
 
         **Slow clients.** Each connection has a write queue of at most 1024 messages.
@@ -573,9 +641,10 @@ components:
         A calibration job request, exactly as this version accepts it. The server
         validates it (400 naming the `field` as a JSON pointer; unknown fields are
         refused), fills the specification's defaults, and returns the normalised
-        request in `Job.params`. This version runs the table items `scale_factor`,
-        `bias`, `misalignment` and `accel`; the other items are known and refused as
-        not yet runnable.
+        request in `Job.params`. This version runs `appearance` (the operator's
+        checklist, answered through the prompts routes) and the table items
+        `scale_factor`, `bias`, `misalignment`, `accel` and `bias_stability`; the
+        other items are known and refused as not yet runnable.
       required: [station, items]
       additionalProperties: false
       properties:
@@ -772,6 +841,7 @@ components:
         - $ref: '#/components/schemas/JobUpdatedMessage'
         - $ref: '#/components/schemas/StationUpdatedMessage'
         - $ref: '#/components/schemas/SampleMessage'
+        - $ref: '#/components/schemas/PromptMessage'
       discriminator:
         propertyName: type
         mapping:
@@ -780,6 +850,43 @@ components:
           job.updated: '#/components/schemas/JobUpdatedMessage'
           station.updated: '#/components/schemas/StationUpdatedMessage'
           sample: '#/components/schemas/SampleMessage'
+          prompt: '#/components/schemas/PromptMessage'
+
+    Prompt:
+      type: object
+      required: [id, text, choices, answered, answer, remark, answered_by, asked_at, answered_at]
+      properties:
+        id: {type: string}
+        text: {type: string}
+        choices:
+          type: array
+          items: {type: string}
+        answered: {type: boolean}
+        answer: {type: [string, 'null']}
+        remark: {type: string}
+        answered_by: {type: [string, 'null']}
+        asked_at: {type: [string, 'null'], format: date-time}
+        answered_at: {type: [string, 'null'], format: date-time}
+
+    PromptMessage:
+      type: object
+      description: A job has put a prompt to the operator and waits in `awaiting_operator`.
+      required: [type, station, job_id, prompt]
+      additionalProperties: true
+      properties:
+        type: {type: string, const: prompt}
+        station: {type: string}
+        job_id: {type: integer, format: int64}
+        prompt:
+          type: object
+          required: [id, text, choices, answered]
+          properties:
+            id: {type: string}
+            text: {type: string}
+            choices:
+              type: array
+              items: {type: string}
+            answered: {type: boolean}
 
     HelloMessage:
       type: object

@@ -50,13 +50,13 @@ struct JobBench {
   JobBench(const JobBench&) = delete;
   JobBench& operator=(const JobBench&) = delete;
 
-  /// The job once it has left queued/running, or as it is when `limit` passes.
+  /// The job once it has left queued/running/awaiting_operator/analysing, or as it is when `limit` passes.
   nlohmann::json wait_finished(std::int64_t id, std::chrono::seconds limit) {
     const auto deadline = std::chrono::steady_clock::now() + limit;
     for (;;) {
       nlohmann::json j = service->get(id);
       const std::string s = j["state"];
-      if (s != "queued" && s != "running" && s != "analysing") return j;
+      if (s != "queued" && s != "running" && s != "analysing" && s != "awaiting_operator") return j;
       if (std::chrono::steady_clock::now() > deadline) return j;
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }

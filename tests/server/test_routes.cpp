@@ -4,6 +4,7 @@
 // answers, Idempotency-Key, the body cap, and static files from a temporary web root.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -457,6 +458,47 @@ TEST_F(RoutesTest, CreateGetAndResults) {
     EXPECT_EQ(body_of(r)["id"], id);
   }
   expect_problem(call(request("GET", "/api/v1/jobs/" + std::to_string(id) + "/cancel", bearer())), 405);
+}
+
+// The operator's prompts over HTTP: listed, answered once with one of the
+// choices, every malformed answer refused with the field named.
+TEST_F(RoutesTest, PromptsAreListedAndAnsweredOnce) {
+  // The station runs one job at a time at 1×: end the other tests' jobs first.
+  for (const json jobs = bench_->service->list(500, "")["jobs"]; const auto& j : jobs)
+    if (j["state"] == "queued" || j["state"] == "running") bench_->service->cancel(j["id"], "tester");
+  auto r = post_job(R"({"station": "virtual-1", "items": ["appearance"], "priority": 9})", bearer());
+  ASSERT_EQ(r.status, 201) << r.body;
+  const std::string base = "/api/v1/jobs/" + std::to_string(body_of(r)["id"].get<std::int64_t>());
+  json open;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (open.is_null() && std::chrono::steady_clock::now() < deadline) {
+    r = get(base + "/prompts", bearer());
+    ASSERT_EQ(r.status, 200) << r.body;
+    const json prompts = body_of(r)["prompts"];
+    for (const auto& p : prompts)
+      if (!p["answered"].get<bool>()) open = p;
+    if (open.is_null()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(open.is_object()) << "the job never asked: " << get(base, bearer()).body;
+  EXPECT_EQ(body_of(get(base, bearer()))["state"], "awaiting_operator");
+  const std::string url = base + "/prompts/" + open["id"].get<std::string>();
+  auto post = [&](const std::string& body) {
+    return call(request("POST", url, {{"Authorization", "Bearer " + *token_}, {"Content-Type", "application/json"}}, body));
+  };
+  expect_problem(post(R"({"answer": "pass", "note": "x"})"), 400, "/note");
+  expect_problem(post(R"({"remark": "no answer"})"), 400, "/answer");
+  expect_problem(post(R"({"answer": 1})"), 400, "/answer");
+  expect_problem(post(R"({"answer": "pass", "remark": 7})"), 400, "/remark");
+  expect_problem(post(R"({"answer": "perhaps"})"), 400, "/answer");
+  expect_problem(call(request("POST", base + "/prompts/appearance.none", bearer(), R"({"answer": "pass"})")), 404);
+  expect_problem(call(request("GET", url, bearer())), 405);
+  r = post(R"({"answer": "fail", "remark": "label faded"})");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(body_of(r)["answer"], "fail");
+  EXPECT_EQ(body_of(r)["remark"], "label faded");
+  EXPECT_EQ(body_of(r)["answered_by"], "lims");
+  expect_problem(post(R"({"answer": "pass"})"), 409);
+  EXPECT_EQ(call(request("POST", base + "/cancel", bearer())).status, 200);
 }
 
 // Guards Idempotency-Key: a retried POST replays the first response and creates nothing.

@@ -15,6 +15,7 @@ TEST(WsTopics, TopicOfEvent) {
   EXPECT_EQ(ws::topic_of_event(R"({"type":"job.updated","job":{"id":1}})"), ws::kJobs);
   EXPECT_EQ(ws::topic_of_event(R"({"station":{"id":"v"},"type":"station.updated"})"), ws::kStations);
   EXPECT_EQ(ws::topic_of_event(R"({"type":"sample","gyro_dps":[0,0,0]})"), ws::kSamples);
+  EXPECT_EQ(ws::topic_of_event(R"({"type":"prompt","job_id":3,"prompt":{"id":"appearance.case"}})"), ws::kJobs);
   EXPECT_EQ(ws::topic_of_event(R"({"type":"hello"})"), 0u);
   EXPECT_EQ(ws::topic_of_event(R"({"type":"job.created"})"), 0u);
   EXPECT_EQ(ws::topic_of_event(R"({"type":"JOB.UPDATED"})"), 0u);

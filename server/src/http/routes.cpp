@@ -379,7 +379,7 @@ std::variant<Principal, HttpResponse> Router::authorize_websocket(const HttpRequ
 struct Router::Route {
   enum Id {
     none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_record, job_cancel,
-    job_steps, job_streams, job_stream_csv, job_resume, job_close, ws
+    job_steps, job_streams, job_stream_csv, job_resume, job_close, job_prompts, job_prompt, ws
   } id = none;
   std::string allow;  ///< the Allow header: methods this path accepts
   std::string param;  ///< the path parameter (raw)
@@ -420,6 +420,10 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     rt = {Route::job_streams, "GET, HEAD", std::string(seg[1])};
   else if (n == 4 && is(0, "jobs") && param_ok && is(2, "streams") && seg[3].size() > 4 && seg[3].ends_with(".csv"))
     rt = {Route::job_stream_csv, "GET, HEAD", std::string(seg[1])};
+  else if (n == 3 && is(0, "jobs") && param_ok && is(2, "prompts"))
+    rt = {Route::job_prompts, "GET, HEAD", std::string(seg[1])};
+  else if (n == 4 && is(0, "jobs") && param_ok && is(2, "prompts") && !seg[3].empty())
+    rt = {Route::job_prompt, "POST", std::string(seg[1])};
   else if (n == 1 && is(0, "ws")) rt = {Route::ws, "GET", ""};
 
   if (rt.id == Route::none)
@@ -519,6 +523,8 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     case Route::job_stream_csv:
     case Route::job_resume:
     case Route::job_close:
+    case Route::job_prompts:
+    case Route::job_prompt:
     case Route::job_cancel: {
       auto id = id_of(rt.param);
       if (auto* r = std::get_if<HttpResponse>(&id)) {
@@ -530,6 +536,7 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
       if (rt.id == Route::job_results) return json_response(200, jobs_.results(job_id));
       if (rt.id == Route::job_steps) return json_response(200, jobs_.steps(job_id));
       if (rt.id == Route::job_streams) return json_response(200, jobs_.streams(job_id));
+      if (rt.id == Route::job_prompts) return json_response(200, jobs_.prompts(job_id));
       if (rt.id == Route::job_stream_csv) {
         const std::string file(seg[3]);
         const std::string name = file.substr(0, file.size() - 4);
@@ -565,6 +572,27 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
       }
       if (auto denied = need_operator()) return std::move(*denied);
       if (rt.id == Route::job_resume) return json_response(200, jobs_.resume(job_id, who.name));
+      if (rt.id == Route::job_prompt) {
+        const auto pid = percent_decode(seg[3]);
+        if (!pid) return problem(400, "Bad Request", "path parameter 'pid' has a malformed percent-escape", "pid", path);
+        auto body = parse_object_body(req);
+        if (auto* r = std::get_if<HttpResponse>(&body)) return std::move(*r);
+        const json& b = std::get<json>(body);
+        for (auto it = b.begin(); it != b.end(); ++it)
+          if (it.key() != "answer" && it.key() != "remark")
+            return problem(400, "Bad Request", "unknown field '" + it.key() + "' (allowed here: answer, remark)",
+                           "/" + it.key(), path);
+        const auto answer = b.find("answer");
+        if (answer == b.end() || !answer->is_string() || answer->get_ref<const std::string&>().empty())
+          return problem(400, "Bad Request", "'answer' is required and must be one of the prompt's choices", "/answer", path);
+        std::string remark;
+        if (const auto r = b.find("remark"); r != b.end()) {
+          if (!r->is_string() || r->get_ref<const std::string&>().size() > 2000)
+            return problem(400, "Bad Request", "'remark' must be a string of at most 2000 characters", "/remark", path);
+          remark = r->get<std::string>();
+        }
+        return json_response(200, jobs_.answer_prompt(job_id, *pid, answer->get<std::string>(), remark, who.name));
+      }
       if (rt.id == Route::job_close) {
         auto body = parse_object_body(req);
         if (auto* r = std::get_if<HttpResponse>(&body)) return std::move(*r);

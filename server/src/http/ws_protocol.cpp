@@ -29,7 +29,7 @@ unsigned topic_of_event(std::string_view json_text) {
   const auto it = j.find("type");
   if (it == j.end() || !it->is_string()) return 0;
   const auto& type = it->get_ref<const std::string&>();
-  if (type == "job.updated") return kJobs;
+  if (type == "job.updated" || type == "prompt") return kJobs;
   if (type == "station.updated") return kStations;
   if (type == "sample") return kSamples;
   return 0;

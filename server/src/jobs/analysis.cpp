@@ -12,6 +12,7 @@
 #include "navcal/core/allan.hpp"
 #include "navcal/core/uncertainty.hpp"
 #include "navcal/core/units.hpp"
+#include "navcal/server/jobs/appearance.hpp"
 #include "navcal/server/jobs/record_export.hpp"
 
 namespace navcal::server::jobs {
@@ -213,17 +214,60 @@ std::vector<db::ResultRow> bias_stability_results(std::span<const core::ImuSampl
   return rows;
 }
 
+std::vector<db::ResultRow> appearance_results(std::span<const db::SampleStore::Event> operator_events) {
+  std::vector<db::ResultRow> out;
+  for (const auto& e : operator_events) {
+    const nlohmann::json j = nlohmann::json::parse(e.json, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) throw std::invalid_argument("an operator event is not a JSON object");
+    if (j.value("kind", "") != "answer") continue;
+    const std::string id = j.value("id", "");
+    if (id.rfind("appearance.", 0) != 0) continue;
+    db::ResultRow r;
+    r.item = std::string(to_string(Item::Appearance));
+    r.axis = id.substr(11);
+    r.quantity = "pass";
+    r.value = j.value("answer", "") == "pass" ? 1.0 : 0.0;
+    r.unit = "1";
+    r.U = std::nan("");
+    r.k = std::nan("");
+    r.estimator_version = "checklist/1";
+    r.params_json = nlohmann::json{{"prompt", id}, {"answer", j.value("answer", "")}, {"remark", j.value("remark", "")},
+                                   {"by", j.value("by", "")}, {"t_ns", e.t_ns}}
+                        .dump();
+    r.budget_json = "null";
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+bool has_table_item(const JobRequest& req) {
+  for (const Item i : {Item::ScaleFactor, Item::Bias, Item::Misalignment, Item::Accel, Item::BiasStability})
+    if (req.has(i)) return true;
+  return false;
+}
+
 std::vector<db::ResultRow> analyse_job(const std::shared_ptr<db::Database>& db, std::int64_t job_id,
                                        const JobRequest& req, const Station& station) {
+  const db::SampleStore store(db);
+  std::vector<db::ResultRow> out;
+  if (req.has(Item::Appearance)) {
+    out = appearance_results(store.read_events(job_id, "operator"));
+    if (out.size() < appearance_checklist().size())
+      throw std::invalid_argument("the record holds " + std::to_string(out.size()) + " of the " +
+                                  std::to_string(appearance_checklist().size()) + " answers of the appearance checklist");
+  }
+  if (!has_table_item(req)) return out;
   const std::vector<core::TurntableRow> rows = turntable_rows(db, job_id);
-  if (rows.empty()) throw std::invalid_argument("the record holds no recorded step");
+  if (rows.empty()) throw std::invalid_argument("the record holds no recorded table step");
   const core::TurntableAnalysis a = core::analyze_turntable(rows, site_of(station), turntable_options_of(station));
-  std::vector<db::ResultRow> out = turntable_results(a, req);
+  {
+    auto table = turntable_results(a, req);
+    out.insert(out.end(), table.begin(), table.end());
+  }
   if (req.has(Item::BiasStability)) {
     // The static record, read back from the store as recorded (SI, every sample of the step).
     const std::string item(to_string(Item::BiasStability));
     const db::StepRepository steps(db);
-    const db::SampleStore store(db);
     std::vector<core::ImuSample> record;
     for (const auto& s : steps.for_job(job_id))
       if (s.item == item && s.kind == "static") {

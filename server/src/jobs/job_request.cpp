@@ -108,8 +108,8 @@ const std::vector<Item>& known_items() {
 }
 
 const std::vector<Item>& runnable_items() {
-  static const std::vector<Item> items{Item::ScaleFactor, Item::Bias, Item::Misalignment, Item::Accel,
-                                       Item::BiasStability};
+  static const std::vector<Item> items{Item::Appearance, Item::ScaleFactor, Item::Bias, Item::Misalignment,
+                                       Item::Accel, Item::BiasStability};
   return items;
 }
 

@@ -16,13 +16,14 @@
 #include "navcal/drivers/device_error.hpp"
 #include "navcal/server/api_error.hpp"
 #include "navcal/server/jobs/analysis.hpp"
+#include "navcal/server/jobs/appearance.hpp"
+#include "navcal/server/jobs/phases.hpp"
 #include "navcal/server/jobs/job_request.hpp"
 #include "navcal/server/jobs/job_state.hpp"
 #include "navcal/server/jobs/procedure.hpp"
 #include "navcal/server/jobs/record_export.hpp"
 #include "navcal/server/jobs/station.hpp"
 #include "navcal/server/jobs/table_procedures.hpp"
-#include "navcal/core/scale_factor.hpp"
 #include "navcal/core/uncertainty.hpp"
 
 namespace navcal::server::jobs {
@@ -99,14 +100,16 @@ struct JobService::Impl {
   db::SampleStore samples;
   db::ResultRepository results;
   db::AuditLog audit;
+  db::PromptRepository prompts;
 
   mutable std::mutex m;
   std::condition_variable cv;
+  std::condition_variable prompt_cv;  ///< an answer arrived
   std::map<std::string, std::unique_ptr<StationRuntime>> stations;
   std::atomic<bool> stopping{false};
 
   Impl(std::shared_ptr<db::Database> d, EventBus& e)
-      : db(d), events(e), jobs(d), steps(d), samples(d), results(d), audit(d) {}
+      : db(d), events(e), jobs(d), steps(d), samples(d), results(d), audit(d), prompts(d) {}
 
   /// Each action is audited once, here. The action has happened by now: a failed
   /// audit write must not fail the request (a client would retry and create the
@@ -229,16 +232,43 @@ struct JobService::Impl {
     Recorder recorder(samples, job.id, "terminal.imu");
     std::string final_state = "failed", final_message;
     std::string current = "running";  // the state the runner holds the job in
-    // Outlives the step (the guard inside stops it first) so that a failure can
-    // say whether the station could still command the table.
-    std::unique_ptr<drivers::Turntable> table;
+    // Outlives the procedures so that a failure can say whether the station could
+    // still command the table; every device it connected is left safe on every path.
+    JobDevices devices(st);
+    // The operator's prompts: asked, waited for (awaiting_operator), answered.
+    auto record_event = [&](const std::string& stream, const json& e) {
+      const db::SampleStore::Event ev{gps_time_now_ns(), e.dump()};
+      samples.append_events(job.id, stream, std::span(&ev, 1));
+    };
+    auto ask = [&](const Prompt& p) -> PromptAnswer {
+      prompts.ask({job.id, p.id, p.text, json(p.choices).dump()});
+      if (auto row = prompts.get(job.id, p.id); row && row->answered) return {row->answer, row->remark, row->answered_by};
+      record_event("operator", {{"kind", "prompt"}, {"id", p.id}, {"text", p.text}, {"choices", p.choices}});
+      if (!jobs.transition(job.id, current, "awaiting_operator", "waiting for the operator: " + p.text))
+        throw std::runtime_error("the job left '" + current + "' while its station held it");
+      current = "awaiting_operator";
+      publish_job(job.id);
+      events.publish(json{{"type", "prompt"}, {"station", st.id}, {"job_id", job.id},
+                          {"prompt", {{"id", p.id}, {"text", p.text}, {"choices", p.choices}, {"answered", false}}}}
+                         .dump());
+      std::optional<db::PromptRow> row;
+      for (;;) {
+        check_continue();
+        row = prompts.get(job.id, p.id);
+        if (row && row->answered) break;
+        std::unique_lock lk(m);
+        prompt_cv.wait_for(lk, std::chrono::milliseconds(250));
+      }
+      record_event("operator", {{"kind", "answer"}, {"id", p.id}, {"answer", row->answer}, {"remark", row->remark},
+                                {"by", row->answered_by}});
+      if (!jobs.transition(job.id, "awaiting_operator", "running", "answered by " + row->answered_by + ": " + p.text))
+        throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
+      current = "running";
+      publish_job(job.id);
+      return {row->answer, row->remark, row->answered_by};
+    };
     try {
-      table = st.make_turntable();
-      table->connect();
-      drivers::TableSafeGuard guard(*table);  // table stopped on every exit path
-      auto terminal = st.make_terminal();
-      terminal->open();
-      ProcedureContext ctx{job.id, st, *table, *terminal, *st.fixture, recorder, steps, progress, check_continue, live};
+      ProcedureContext ctx{job.id, st, devices, recorder, steps, samples, progress, check_continue, live, ask};
       // A resumed job: the steps it completed before the interruption are kept and skipped.
       ctx.steps_done_before = static_cast<int>(steps.for_job(job.id).size());
       ctx.next_step_seq = 0;
@@ -253,6 +283,7 @@ struct JobService::Impl {
           progress(total_s > 0 ? (done_s + std::clamp(f, 0.0, 1.0) * item_s) / total_s : 0.0, label + ": " + m);
         };
         switch (item) {
+          case Item::Appearance: run_appearance(ctx, item_progress); break;
           case Item::ScaleFactor: run_scale_factor(ctx, req.scale_factor, item_progress); break;
           case Item::Misalignment:
             if (!misalignment_shares_scale_factor_steps(req)) run_misalignment(ctx, req.misalignment, item_progress);
@@ -264,8 +295,7 @@ struct JobService::Impl {
         }
         done_s += item_s;
       }
-      table->stop_all();
-      terminal->close();
+      devices.release();
       recorder.flush();
 
       // Acquisition is over: the results come from the stored record alone.
@@ -297,7 +327,7 @@ struct JobService::Impl {
     } catch (const drivers::DeviceError& e) {
       final_message = e.what();
       // Nothing the station sends reaches a table whose link is lost: say what stops it.
-      if (table && table->link_state() == drivers::LinkState::LinkLost)
+      if (devices.table_link_lost())
         final_message += "; the station can no longer command the table: its own watchdog decelerates every axis to rest";
     } catch (const std::exception& e) {
       final_message = current == "analysing" ? std::string(e.what()) : std::string("the procedure failed: ") + e.what();
@@ -309,7 +339,7 @@ struct JobService::Impl {
       final_state = "failed";
       final_message += std::string("; and the last samples could not be stored: ") + e.what();
     }
-    table.reset();  // the step's guard has stopped it: close the link
+    devices.release();  // table stopped, scenario stopped and RF off, links closed
     if (final_state != "done") final_message += " (" + std::to_string(recorder.count()) + " samples kept in the record)";
     const auto from = job_state_from(current), to = job_state_from(final_state);
     if (!from || !to || !can_transition(*from, *to))
@@ -461,11 +491,14 @@ nlohmann::json JobService::cancel(std::int64_t id, const std::string& user) {
     return get(id);
   }
   if (j->state == "queued") j = impl_->jobs.get(id);
-  if (j->state == "running") {
-    std::lock_guard lk(impl_->m);
-    auto it = impl_->stations.find(j->station);
-    if (it != impl_->stations.end() && it->second->current_job == id) it->second->cancel_current = true;
-    impl_->record(user, "job.cancel", "job " + std::to_string(id) + " (running: the table is being stopped)");
+  if (j->state == "running" || j->state == "awaiting_operator") {
+    {
+      std::lock_guard lk(impl_->m);
+      auto it = impl_->stations.find(j->station);
+      if (it != impl_->stations.end() && it->second->current_job == id) it->second->cancel_current = true;
+    }
+    impl_->prompt_cv.notify_all();
+    impl_->record(user, "job.cancel", "job " + std::to_string(id) + " (" + j->state + ": its devices are being left safe)");
   } else if (j->state == "analysing") {
     throw ApiError(409, "Job is analysing",
                    "job " + std::to_string(id) + " has finished acquiring and is analysing its record; it cannot be cancelled");
@@ -499,6 +532,55 @@ nlohmann::json JobService::close(std::int64_t id, const std::string& user, const
   impl_->record(user, "job.close", "job " + std::to_string(id) + ": " + reason);
   impl_->publish_job(id);
   return get(id);
+}
+
+namespace {
+json prompt_json(const db::PromptRow& p) {
+  json choices = json::parse(p.choices_json, nullptr, false);
+  if (choices.is_discarded()) choices = json::array();
+  return {{"id", p.id},
+          {"text", p.text},
+          {"choices", choices},
+          {"answered", p.answered},
+          {"answer", p.answered ? json(p.answer) : json(nullptr)},
+          {"remark", p.remark},
+          {"answered_by", p.answered ? json(p.answered_by) : json(nullptr)},
+          {"asked_at", iso_time_or_null(p.asked_at_ms)},
+          {"answered_at", iso_time_or_null(p.answered_at_ms)}};
+}
+}  // namespace
+
+nlohmann::json JobService::prompts(std::int64_t id) const {
+  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  json out = {{"job_id", id}, {"prompts", json::array()}};
+  for (const auto& p : impl_->prompts.for_job(id)) out["prompts"].push_back(prompt_json(p));
+  return out;
+}
+
+nlohmann::json JobService::answer_prompt(std::int64_t id, const std::string& prompt_id, const std::string& answer,
+                                         const std::string& remark, const std::string& user) {
+  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  const auto p = impl_->prompts.get(id, prompt_id);
+  if (!p) throw ApiError(404, "Unknown prompt", "job " + std::to_string(id) + " has asked no prompt '" + prompt_id + "'");
+  if (p->answered)
+    throw ApiError(409, "Prompt already answered",
+                   "prompt '" + prompt_id + "' was answered '" + p->answer + "' by " + p->answered_by + "; an answer is final");
+  const json choices = json::parse(p->choices_json, nullptr, false);
+  bool allowed = false;
+  std::string list;
+  if (choices.is_array())
+    for (const auto& c : choices)
+      if (c.is_string()) {
+        allowed = allowed || c.get<std::string>() == answer;
+        list += (list.empty() ? "" : ", ") + c.get<std::string>();
+      }
+  if (!allowed) throw ApiError(400, "Invalid answer", "the answer must be one of: " + list + "; got '" + answer + "'", "/answer");
+  if (!impl_->prompts.answer(id, prompt_id, answer, remark, user))
+    throw ApiError(409, "Prompt already answered", "prompt '" + prompt_id + "' was answered at the same moment by another client");
+  impl_->record(user, "job.prompt.answer",
+                "job " + std::to_string(id) + " prompt " + prompt_id + ": " + answer + (remark.empty() ? "" : " (" + remark + ")"));
+  impl_->prompt_cv.notify_all();
+  return prompt_json(*impl_->prompts.get(id, prompt_id));
 }
 
 nlohmann::json JobService::stations() const {

@@ -3,6 +3,7 @@
 // terminal's time tags, and names the device and the fault when it fails.
 #include "navcal/server/jobs/phases.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -15,10 +16,6 @@
 
 namespace navcal::server::jobs {
 namespace {
-
-using core::GpsTimeNs;
-using drivers::TableAxis;
-
 
 using core::GpsTimeNs;
 using drivers::TableAxis;
@@ -50,10 +47,10 @@ std::string fault_words(std::uint16_t code) {
 // older than the sample (the table stopped answering while the terminal still
 // streams), so a job fails naming the table's silence rather than a symptom of it.
 drivers::TurntableStatus fresh_status(ProcedureContext& ctx, const core::ImuSample& smp, const std::string& doing) {
-  drivers::TurntableStatus st = ctx.table.status();  // throws once the link is lost
+  drivers::TurntableStatus st = ctx.table().status();  // throws once the link is lost
   constexpr std::int64_t kStaleNs = 1'500'000'000;
   if (st.host_steady_ns != 0 && smp.host_steady_ns - st.host_steady_ns > kStaleNs)
-    throw drivers::DeviceError(ctx.table.name(), "no status reply for " +
+    throw drivers::DeviceError(ctx.table().name(), "no status reply for " +
                                                      std::to_string((smp.host_steady_ns - st.host_steady_ns) / 1'000'000) +
                                                      " ms while " + doing + ": the table's replies time out or have stopped");
   return st;
@@ -65,14 +62,14 @@ drivers::TurntableStatus fresh_status(ProcedureContext& ctx, const core::ImuSamp
 // for rest before a mounting: a fault latched from an earlier job is reset
 // when the step prepares the table.
 [[noreturn]] void throw_estop(ProcedureContext& ctx, const std::string& doing, bool watchdog_too) {
-  throw drivers::DeviceError(ctx.table.name(),
+  throw drivers::DeviceError(ctx.table().name(),
                              "e-stop active while " + doing + (watchdog_too ? " (and the watchdog tripped)" : "") +
                                    ": the hardware e-stop circuit opened or a soft e-stop was commanded, and the table "
                                    "decelerated every axis to rest; find out why, release the e-stop, then start the job again");
 }
 
 [[noreturn]] void throw_watchdog(ProcedureContext& ctx, const std::string& doing) {
-  throw drivers::DeviceError(ctx.table.name(),
+  throw drivers::DeviceError(ctx.table().name(),
                              "the table's watchdog tripped while " + doing +
                                    ": it missed the station's heartbeat for longer than its watchdog time and decelerated "
                                    "every axis to rest; check the network link and the station computer's load, then start "
@@ -86,7 +83,7 @@ drivers::TurntableStatus fresh_status(ProcedureContext& ctx, const core::ImuSamp
   namespace c3 = drivers::caltt3;
   if (ax.fault_code == c3::Watchdog) throw_watchdog(ctx, doing);
   if (ax.fault_code == c3::EStop) throw_estop(ctx, doing, false);
-  throw drivers::DeviceError(ctx.table.name(), "inner axis faulted (" + fault_words(ax.fault_code) + ") while " + doing +
+  throw drivers::DeviceError(ctx.table().name(), "inner axis faulted (" + fault_words(ax.fault_code) + ") while " + doing +
                                                    ": the table stopped the axis; clear the cause, then start the job again");
 }
 
@@ -124,7 +121,7 @@ core::ImuSample sample_after(ProcedureContext& ctx, const std::string& orient, s
 // On a device-time budget running out: when the table's last status is older than
 // a few polls, the table has stopped answering, which is the failure to report.
 std::string table_silence(ProcedureContext& ctx) {
-  const drivers::TurntableStatus st = ctx.table.status();  // throws once the link is lost
+  const drivers::TurntableStatus st = ctx.table().status();  // throws once the link is lost
   const std::int64_t now = host_steady_now_ns();
   constexpr std::int64_t kFreshNs = 200'000'000;  // five polls at 25 Hz
   if (st.host_steady_ns == 0 || now - st.host_steady_ns <= kFreshNs) return "";
@@ -142,7 +139,7 @@ void wait_for_rest(ProcedureContext& ctx, const std::string& orient, double time
     const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
     if (!ax.moving && std::abs(ax.rate_radps) < core::dps_to_radps(1e-3)) return;
     if (core::seconds_between(t0, s.device_time_ns) > timeout_s && status_newer_than(st, s))
-      throw drivers::DeviceError(ctx.table.name(), "inner axis did not come to rest within " +
+      throw drivers::DeviceError(ctx.table().name(), "inner axis did not come to rest within " +
                                                        std::to_string(static_cast<int>(timeout_s)) + " s" + table_silence(ctx));
   }
 }
@@ -156,27 +153,49 @@ std::string heading_label(double deg) {
 
 void tag_step(ProcedureContext& ctx, Item item, core::TurntableTest kind, const std::string& orient, double heading_deg,
               double rate_dps, GpsTimeNs t0, GpsTimeNs t1, nlohmann::json params) {
-  db::StepRow step;
-  step.job_id = ctx.job_id;
-  step.seq = ctx.next_step_seq++;
-  step.item = std::string(to_string(item));
-  step.kind = std::string(core::to_string(kind));
-  step.orientation = orient;
-  step.heading_deg = heading_deg;
-  step.rate_dps = rate_dps;
-  step.t_start_ns = t0;
-  step.t_end_ns = t1;
-  step.params_json = params.dump();
-  ctx.steps.add(step);
+  tag_record_step(ctx, item, std::string(core::to_string(kind)), orient, heading_deg, rate_dps, t0, t1, params.dump());
 }
 
 }  // namespace
 
+void tag_record_step(ProcedureContext& ctx, Item item, const std::string& kind, const std::string& orientation,
+                     double heading_deg, double rate_dps, GpsTimeNs t0, GpsTimeNs t1, const std::string& params_json) {
+  db::StepRow step;
+  step.job_id = ctx.job_id;
+  step.seq = ctx.next_step_seq++;
+  step.item = std::string(to_string(item));
+  step.kind = kind;
+  step.orientation = orientation;
+  step.heading_deg = heading_deg;
+  step.rate_dps = rate_dps;
+  step.t_start_ns = t0;
+  step.t_end_ns = t1;
+  step.params_json = params_json;
+  ctx.steps.add(step);
+}
+
+PromptAnswer prompt_phase(ProcedureContext& ctx, Item item, const Prompt& prompt) {
+  if (ctx.skip_done_step()) return {};  // answered before the job was interrupted
+  const GpsTimeNs asked = gps_time_now_ns();
+  PromptAnswer a = ctx.ask(prompt);
+  tag_record_step(ctx, item, "prompt", "", 0.0, 0.0, asked, std::max(asked, gps_time_now_ns()),
+                  nlohmann::json{{"prompt", prompt.id}, {"answer", a.answer}}.dump());
+  return a;
+}
+
+GpsTimeNs gps_time_now_ns() {
+  // UTC + the 18 leap seconds GPS time has been ahead since 2017.
+  constexpr std::int64_t kGpsEpochUnix_s = 315'964'800, kLeap_s = 18;
+  const auto unix_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                           std::chrono::system_clock::now().time_since_epoch()).count();
+  return unix_ns - (kGpsEpochUnix_s - kLeap_s) * core::kNsPerSecond;
+}
+
 void mount_phase(ProcedureContext& ctx, const std::string& orient) {
-  ctx.table.stop_all();
+  ctx.table().stop_all();
   wait_for_rest(ctx, orient, 120);
-  ctx.fixture.mount(*core::parse_axis_up(orient));
-  ctx.table.prepare(TableAxis::Inner);
+  ctx.fixture().mount(*core::parse_axis_up(orient));
+  ctx.table().prepare(TableAxis::Inner);
 }
 
 void rate_step_phase(ProcedureContext& ctx, const RateStep& s, const PhaseProgress& progress) {
@@ -193,7 +212,7 @@ void rate_step_phase(ProcedureContext& ctx, const RateStep& s, const PhaseProgre
   const std::string turns_text = std::to_string(s.turns) + (s.turns == 1 ? " turn" : " turns");
 
   progress(0.0, where + ": accelerating");
-  ctx.table.run_rate(TableAxis::Inner, rate_radps, core::dps_to_radps(s.accel_dps2));
+  ctx.table().run_rate(TableAxis::Inner, rate_radps, core::dps_to_radps(s.accel_dps2));
 
   // At rate, by the table's status, within a device-time budget.
   const GpsTimeNs t_cmd = sample_after(ctx, orient, host_steady_now_ns()).device_time_ns;
@@ -210,7 +229,7 @@ void rate_step_phase(ProcedureContext& ctx, const RateStep& s, const PhaseProgre
     }
     if (ax.fault) throw_axis_fault(ctx, ax, accelerating);
     if (core::seconds_between(t_cmd, smp.device_time_ns) > reach_budget_s && status_newer_than(st, smp))
-      throw drivers::DeviceError(ctx.table.name(), "inner axis did not reach " + rate_label(s.rate_dps) + " within " +
+      throw drivers::DeviceError(ctx.table().name(), "inner axis did not reach " + rate_label(s.rate_dps) + " within " +
                                                        std::to_string(static_cast<int>(reach_budget_s)) + " s" +
                                                        table_silence(ctx));
   }
@@ -229,13 +248,13 @@ void rate_step_phase(ProcedureContext& ctx, const RateStep& s, const PhaseProgre
     const drivers::TurntableStatus st = turning_status(ctx, smp, recording);
     const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
     if (ax.fault) throw_axis_fault(ctx, ax, recording);
-    if (!ax.at_rate) throw drivers::DeviceError(ctx.table.name(), "inner axis left the at-rate window while " + recording);
+    if (!ax.at_rate) throw drivers::DeviceError(ctx.table().name(), "inner axis left the at-rate window while " + recording);
     ++n;
     t_last = smp.device_time_ns;
     smp = ctx.next_sample(orient);
     progress(core::seconds_between(t0, smp.device_time_ns) / window_s, where + ": recording " + turns_text);
   }
-  if (n < 3) throw drivers::DeviceError(ctx.terminal.name(), "fewer than 3 samples in the " + where + " window");
+  if (n < 3) throw drivers::DeviceError(ctx.terminal().name(), "fewer than 3 samples in the " + where + " window");
   tag_step(ctx, s.item, core::TurntableTest::Rate, orient, 0.0, s.rate_dps, t0, t_last,
            {{"turns", s.turns}, {"settle_s", s.settle_s}, {"samples", n}});
 }
@@ -254,10 +273,10 @@ void dwell_phase(ProcedureContext& ctx, const Dwell& d, const PhaseProgress& pro
   // counter-clockwise (right-handed about up), so its position is −ψ, taken at
   // the equivalent angle nearest where the axis is (after rate steps it may
   // stand many turns from zero, which need not be unwound).
-  const double here_rad = ctx.table.status().axis(TableAxis::Inner).position_rad;
+  const double here_rad = ctx.table().status().axis(TableAxis::Inner).position_rad;
   const double target_rad = here_rad + std::remainder(-core::deg_to_rad(d.heading_deg) - here_rad, 2 * M_PI);
   progress(0.0, where + ": positioning");
-  ctx.table.move_to(TableAxis::Inner, target_rad, core::dps_to_radps(d.move_rate_dps), core::dps_to_radps(d.accel_dps2));
+  ctx.table().move_to(TableAxis::Inner, target_rad, core::dps_to_radps(d.move_rate_dps), core::dps_to_radps(d.accel_dps2));
   const GpsTimeNs t_cmd = sample_after(ctx, orient, host_steady_now_ns()).device_time_ns;
   const double reach_budget_s = 360.0 / d.move_rate_dps + 2 * d.move_rate_dps / d.accel_dps2 + 30;
   GpsTimeNs t_in = 0;
@@ -272,7 +291,7 @@ void dwell_phase(ProcedureContext& ctx, const Dwell& d, const PhaseProgress& pro
       break;
     }
     if (core::seconds_between(t_cmd, smp.device_time_ns) > reach_budget_s && status_newer_than(st, smp))
-      throw drivers::DeviceError(ctx.table.name(), "inner axis did not reach " + where + " within " +
+      throw drivers::DeviceError(ctx.table().name(), "inner axis did not reach " + where + " within " +
                                                        std::to_string(static_cast<int>(reach_budget_s)) + " s" +
                                                        table_silence(ctx));
   }
@@ -291,13 +310,13 @@ void dwell_phase(ProcedureContext& ctx, const Dwell& d, const PhaseProgress& pro
     const drivers::AxisStatus& ax = st.axis(TableAxis::Inner);
     if (ax.fault) throw_axis_fault(ctx, ax, recording);
     if (ax.moving || !ax.in_position)
-      throw drivers::DeviceError(ctx.table.name(), "inner axis left its position while " + recording);
+      throw drivers::DeviceError(ctx.table().name(), "inner axis left its position while " + recording);
     ++n;
     t_last = smp.device_time_ns;
     smp = ctx.next_sample(orient);
     progress(core::seconds_between(t0, smp.device_time_ns) / d.dwell_s, recording);
   }
-  if (n < 3) throw drivers::DeviceError(ctx.terminal.name(), "fewer than 3 samples in the dwell at " + where);
+  if (n < 3) throw drivers::DeviceError(ctx.terminal().name(), "fewer than 3 samples in the dwell at " + where);
   tag_step(ctx, d.item, d.kind, orient, d.heading_deg, 0.0, t0, t_last,
            {{"dwell_s", d.dwell_s}, {"settle_s", d.settle_s}, {"samples", n}});
 }

@@ -44,12 +44,23 @@ std::string terminal_silence(const drivers::LinkCounters& before, const drivers:
 
 }  // namespace
 
-Recorder::Recorder(db::SampleStore& store, std::int64_t job_id, std::string stream, std::size_t block_size)
+namespace {
+void append_block(db::SampleStore& store, std::int64_t job, const std::string& stream, const std::vector<core::ImuSample>& b) {
+  store.append_imu(job, stream, b);
+}
+void append_block(db::SampleStore& store, std::int64_t job, const std::string& stream, const std::vector<core::NavEpoch>& b) {
+  store.append_nav(job, stream, b);
+}
+}  // namespace
+
+template <class T>
+BlockRecorder<T>::BlockRecorder(db::SampleStore& store, std::int64_t job_id, std::string stream, std::size_t block_size)
     : store_(store), job_id_(job_id), stream_(std::move(stream)), block_size_(block_size) {
   buffer_.reserve(block_size_);
 }
 
-Recorder::~Recorder() {
+template <class T>
+BlockRecorder<T>::~BlockRecorder() {
   // Last resort only: the runner flushes explicitly on every path and reports errors.
   try {
     flush();
@@ -57,16 +68,104 @@ Recorder::~Recorder() {
   }
 }
 
-void Recorder::add(const core::ImuSample& s) {
+template <class T>
+void BlockRecorder<T>::add(const T& s) {
   buffer_.push_back(s);
   ++count_;
   if (buffer_.size() >= block_size_) flush();
 }
 
-void Recorder::flush() {
+template <class T>
+void BlockRecorder<T>::flush() {
   if (buffer_.empty()) return;
-  store_.append_imu(job_id_, stream_, buffer_);
+  append_block(store_, job_id_, stream_, buffer_);
   buffer_.clear();
+}
+
+template class BlockRecorder<core::ImuSample>;
+template class BlockRecorder<core::NavEpoch>;
+
+drivers::Turntable& JobDevices::table() {
+  if (!table_) {
+    if (!station_.make_turntable) throw std::logic_error("station " + station_.id + " has no turntable");
+    auto t = station_.make_turntable();
+    t->connect();
+    table_ = std::move(t);
+  }
+  return *table_;
+}
+
+drivers::TerminalLink& JobDevices::terminal() {
+  if (!terminal_) {
+    if (!station_.make_terminal) throw std::logic_error("station " + station_.id + " has no terminal link");
+    auto t = station_.make_terminal();
+    t->open();
+    terminal_ = std::move(t);
+  }
+  return *terminal_;
+}
+
+drivers::Fixture& JobDevices::fixture() {
+  if (!station_.fixture) throw std::logic_error("station " + station_.id + " has no fixture");
+  return *station_.fixture;
+}
+
+drivers::NavSimulator& JobDevices::simulator() {
+  if (!simulator_) {
+    if (!station_.make_simulator) throw std::logic_error("station " + station_.id + " has no simulator");
+    auto s = station_.make_simulator();
+    s->connect();
+    simulator_ = std::move(s);
+  }
+  return *simulator_;
+}
+
+drivers::TerminalControl& JobDevices::control() {
+  if (!control_) {
+    if (!station_.make_terminal_control)
+      throw std::logic_error("station " + station_.id + " has no control link to the terminal");
+    auto c = station_.make_terminal_control();
+    c->connect();
+    control_ = std::move(c);
+  }
+  control_changed_ = true;
+  return *control_;
+}
+
+bool JobDevices::table_link_lost() const {
+  return table_ && table_->link_state() == drivers::LinkState::LinkLost;
+}
+
+void JobDevices::release() noexcept {
+  if (simulator_) {
+    simulator_->stop();  // scenario stopped, every signal off
+    simulator_->close();
+    simulator_.reset();
+  }
+  if (table_) {
+    try {
+      table_->stop_all();
+    } catch (...) {
+      // A lost link: the table's own watchdog brings every axis to rest.
+    }
+    table_.reset();
+  }
+  if (control_) {
+    if (control_changed_) {
+      try {
+        control_->select_imu(drivers::ImuSource::Internal);
+        control_->set_output(drivers::OutputFormat::Gtimu, station_.terminal_imu_rate_hz);
+      } catch (...) {
+        // The terminal keeps the simulator's settings until it is reset: the next job's terminal check says so.
+      }
+    }
+    control_->close();
+    control_.reset();
+  }
+  if (terminal_) {
+    terminal_->close();
+    terminal_.reset();
+  }
 }
 
 bool ProcedureContext::skip_done_step() {
@@ -77,18 +176,19 @@ bool ProcedureContext::skip_done_step() {
 
 core::ImuSample ProcedureContext::next_sample(const std::string& orientation) {
   check_continue();
-  auto s = terminal.next_imu(std::chrono::milliseconds(0));  // usually one is queued
+  auto& link = terminal();
+  auto s = link.next_imu(std::chrono::milliseconds(0));  // usually one is queued
   if (!s) {
     // The counters over exactly the silent wait say what the link received instead.
-    const drivers::LinkCounters before = terminal.counters();
-    s = terminal.next_imu(std::chrono::milliseconds(terminal_silence_ms));
-    if (!s) throw drivers::DeviceError(terminal.name(), terminal_silence(before, terminal.counters(), terminal_silence_ms));
+    const drivers::LinkCounters before = link.counters();
+    s = link.next_imu(std::chrono::milliseconds(terminal_silence_ms));
+    if (!s) throw drivers::DeviceError(link.name(), terminal_silence(before, link.counters(), terminal_silence_ms));
   }
   recorder.add(*s);
   if (live) {
     LiveSample l{*s, 0.0, orientation};
     try {
-      l.table_rate_radps = table.status().axis(drivers::TableAxis::Inner).rate_radps;
+      l.table_rate_radps = table().status().axis(drivers::TableAxis::Inner).rate_radps;
     } catch (const drivers::DeviceError&) {
       // The step's own status check reports the link loss; the live view just shows 0.
     }

@@ -35,6 +35,7 @@ std::int64_t for_each_turntable_record_line(const std::shared_ptr<db::Database>&
   core::GpsTimeNs origin = 0;
   TurntableRecordLine line;
   for (const auto& s : steps) {
+    if (!core::parse_turntable_test(s.kind)) continue;  // a prompt or a simulator run: not a table step
     const core::GpsTimeNs t0 = std::max(s.t_start_ns, window.from_ns), t1 = std::min(s.t_end_ns, window.to_ns);
     if (t1 < t0) continue;
     const std::vector<core::ImuSample> samples = store.read_imu(job_id, "terminal.imu", t0, t1);

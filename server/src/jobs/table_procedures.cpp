@@ -45,7 +45,7 @@ void rate_steps(ProcedureContext& ctx, Item item, const std::vector<std::string>
       }
     }
   }
-  ctx.table.stop_all();
+  ctx.table().stop_all();
 }
 
 bool covers_every_axis(const std::vector<std::string>& orientations) {
@@ -105,7 +105,7 @@ void run_bias(ProcedureContext& ctx, const BiasParams& p, const PhaseProgress& p
     d.dwell_s = p.dwell_s;
     dwell_phase(ctx, d, [&](double f, const std::string& m) { progress((k + f) * each / (4 * each), m); });
   }
-  ctx.table.stop_all();
+  ctx.table().stop_all();
 }
 
 void run_bias_stability(ProcedureContext& ctx, const BiasStabilityParams& p, const PhaseProgress& progress) {
@@ -119,7 +119,7 @@ void run_bias_stability(ProcedureContext& ctx, const BiasStabilityParams& p, con
   d.settle_s = p.settle_s;
   d.dwell_s = p.duration_s;
   dwell_phase(ctx, d, progress);
-  ctx.table.stop_all();
+  ctx.table().stop_all();
 }
 
 void run_accel(ProcedureContext& ctx, const AccelParams& p, const PhaseProgress& progress) {
@@ -137,7 +137,7 @@ void run_accel(ProcedureContext& ctx, const AccelParams& p, const PhaseProgress&
     d.dwell_s = p.dwell_s;
     dwell_phase(ctx, d, [&](double f, const std::string& m) { progress((k + f) * each / (6 * each), m); });
   }
-  ctx.table.stop_all();
+  ctx.table().stop_all();
 }
 
 }  // namespace navcal::server::jobs

@@ -17,7 +17,7 @@ namespace navcal::server::ws {
 enum Topic : unsigned { kJobs = 1u, kStations = 2u, kSamples = 4u };
 inline constexpr unsigned kDefaultTopics = kJobs | kStations;
 
-/// The topic bit of an EventBus message ("job.updated" → kJobs, "station.updated" →
+/// The topic bit of an EventBus message ("job.updated" and "prompt" → kJobs, "station.updated" →
 /// kStations, "sample" → kSamples) or 0 when the text is not JSON with a known "type".
 unsigned topic_of_event(std::string_view json_text);
 

@@ -33,6 +33,13 @@ std::vector<db::ResultRow> turntable_results(const core::TurntableAnalysis& a, c
 std::vector<db::ResultRow> bias_stability_results(std::span<const core::ImuSample> record,
                                                   const core::TurntableAnalysis& a, const BiasStabilityParams& p);
 
+/// The appearance results (one `pass` row per checklist line, 1 or 0) from the
+/// answers on the record's `operator` stream.
+std::vector<db::ResultRow> appearance_results(std::span<const db::SampleStore::Event> operator_events);
+
+/// Whether the request has an item measured on the rate table.
+bool has_table_item(const JobRequest& req);
+
 /// Every result of job `job_id` from its stored record: the record's turntable
 /// rows (record_export.hpp's turntable_rows) through core::analyze_turntable.
 /// Throws std::invalid_argument when the record does not support an item

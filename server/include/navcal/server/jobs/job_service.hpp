@@ -55,6 +55,14 @@ class JobService {
   /// POST /api/v1/jobs/{id}/close {"reason"}: an interrupted job is closed
   /// (cancelled) with the reason; its partial record is kept. 409 otherwise.
   nlohmann::json close(std::int64_t id, const std::string& user, const std::string& reason);
+  /// GET /api/v1/jobs/{id}/prompts → {"prompts": [{"id","text","choices","answered","answer","remark",
+  /// "answered_by","asked_at","answered_at"}]}, in the order asked; 404 ApiError.
+  nlohmann::json prompts(std::int64_t id) const;
+  /// POST /api/v1/jobs/{id}/prompts/{pid} {"answer", "remark"}: the answer must
+  /// be one of the prompt's choices (400); a prompt is answered once (409);
+  /// 404 for an unknown job or prompt. Returns the prompt.
+  nlohmann::json answer_prompt(std::int64_t id, const std::string& prompt_id, const std::string& answer,
+                               const std::string& remark, const std::string& user);
   /// GET /api/v1/stations → {"stations": [{"id","name","state","current_job", "devices": [...]}, …]}.
   nlohmann::json stations() const;
   /// GET /api/v1/stations/{id}; 404 ApiError.

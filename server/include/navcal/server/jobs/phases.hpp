@@ -18,6 +18,20 @@ namespace navcal::server::jobs {
 /// Progress within one phase: its own fraction 0…1 and what it is doing.
 using PhaseProgress = std::function<void(double fraction, const std::string& message)>;
 
+/// Tags an interval of the job's record as its next step (seq in plan order).
+void tag_record_step(ProcedureContext& ctx, Item item, const std::string& kind, const std::string& orientation,
+                     double heading_deg, double rate_dps, core::GpsTimeNs t0, core::GpsTimeNs t1,
+                     const std::string& params_json);
+
+/// The server's clock as a GPS time tag (UTC + 18 leap seconds): the time tag
+/// of what a person does (prompts and answers), which no device time-tags.
+core::GpsTimeNs gps_time_now_ns();
+
+/// Puts a prompt to the operator and waits for the answer, tagged as a
+/// `prompt` step from asking to answering. After a resume, a prompt answered
+/// before the interruption is skipped (its answer is on the record already).
+PromptAnswer prompt_phase(ProcedureContext& ctx, Item item, const Prompt& prompt);
+
 /// Stops the table, waits (by device time) until the inner axis is at rest,
 /// mounts the terminal with body axis `orientation` ("+x" … "-z") up, and
 /// prepares the inner axis. On a real station the fixture prompts the operator.

@@ -5,11 +5,15 @@
 // reads escapes the technical record.
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "navcal/core/imu_sample.hpp"
+#include "navcal/core/nav_epoch.hpp"
+#include "navcal/drivers/nav_simulator.hpp"
+#include "navcal/drivers/terminal_control.hpp"
 #include "navcal/db/repositories.hpp"
 #include "navcal/server/jobs/job_request.hpp"
 #include "navcal/server/jobs/station.hpp"
@@ -21,12 +25,14 @@ struct JobCancelled : std::runtime_error { JobCancelled() : std::runtime_error("
 /// The server is shutting down (state "interrupted"; the partial record is kept).
 struct JobInterrupted : std::runtime_error { JobInterrupted() : std::runtime_error("interrupted: the server shut down during the job") {} };
 
-/// Buffers samples and appends them to the record store in blocks.
-class Recorder {
+/// Buffers samples (core::ImuSample) or epochs (core::NavEpoch) of one stream
+/// and appends them to the record store in blocks.
+template <class T>
+class BlockRecorder {
  public:
-  Recorder(db::SampleStore& store, std::int64_t job_id, std::string stream, std::size_t block_size = 1000);
-  ~Recorder();
-  void add(const core::ImuSample& s);
+  BlockRecorder(db::SampleStore& store, std::int64_t job_id, std::string stream, std::size_t block_size = 1000);
+  ~BlockRecorder();
+  void add(const T& s);
   void flush();            ///< throws db::DbError
   std::int64_t count() const { return count_; }
   const std::string& stream() const { return stream_; }
@@ -36,8 +42,51 @@ class Recorder {
   std::int64_t job_id_;
   std::string stream_;
   std::size_t block_size_;
-  std::vector<core::ImuSample> buffer_;
+  std::vector<T> buffer_;
   std::int64_t count_ = 0;
+};
+using Recorder = BlockRecorder<core::ImuSample>;
+using NavRecorder = BlockRecorder<core::NavEpoch>;
+extern template class BlockRecorder<core::ImuSample>;
+extern template class BlockRecorder<core::NavEpoch>;
+
+/// The devices of a station that a job has connected so far. Each is connected
+/// on first use, so a job connects only what its items need; release() (and
+/// the destructor) leaves each one safe: the table stopped, the scenario stopped
+/// and the RF off, the terminal's own IMU and raw output restored.
+class JobDevices {
+ public:
+  explicit JobDevices(const Station& station) : station_(station) {}
+  ~JobDevices() { release(); }
+  JobDevices(const JobDevices&) = delete;
+  JobDevices& operator=(const JobDevices&) = delete;
+
+  drivers::Turntable& table();            ///< throws DeviceError (or std::logic_error: the station has none)
+  drivers::TerminalLink& terminal();
+  drivers::Fixture& fixture();
+  drivers::NavSimulator& simulator();
+  drivers::TerminalControl& control();
+  /// Whether the table was connected and its link is now lost.
+  bool table_link_lost() const;
+  void release() noexcept;
+
+ private:
+  const Station& station_;
+  std::unique_ptr<drivers::Turntable> table_;
+  std::unique_ptr<drivers::TerminalLink> terminal_;
+  std::unique_ptr<drivers::NavSimulator> simulator_;
+  std::unique_ptr<drivers::TerminalControl> control_;
+  bool control_changed_ = false;  ///< the job switched the terminal's IMU or output: restore them
+};
+
+/// A question put to a person; the job waits in `awaiting_operator` for the answer.
+struct Prompt {
+  std::string id;                    ///< unique within the job, e.g. "appearance.case"
+  std::string text;
+  std::vector<std::string> choices;  ///< the allowed answers, e.g. {"pass", "fail"}
+};
+struct PromptAnswer {
+  std::string answer, remark, by;
 };
 
 /// A live view of one sample for the UI (decimated by the caller).
@@ -50,15 +99,18 @@ struct LiveSample {
 struct ProcedureContext {
   std::int64_t job_id = 0;
   const Station& station;
-  drivers::Turntable& table;
-  drivers::TerminalLink& terminal;
-  drivers::Fixture& fixture;
-  Recorder& recorder;
+  JobDevices& devices;
+  Recorder& recorder;  ///< terminal.imu
   db::StepRepository& steps;
+  db::SampleStore& store;  ///< for the other streams of the record
   std::function<void(double fraction, const std::string& message)> progress;
   /// Throws JobCancelled / JobInterrupted when the job must end.
   std::function<void()> check_continue;
   std::function<void(const LiveSample&)> live;
+  /// Puts a prompt to a person and waits for the answer (recorded on the
+  /// `operator` stream); a prompt answered before a resume is not asked again.
+  /// Throws JobCancelled / JobInterrupted while waiting.
+  std::function<PromptAnswer(const Prompt&)> ask;
   /// How long the terminal may stay silent (wall clock: a liveness check, never a duration).
   int terminal_silence_ms = 3000;
   /// The seq of the next step tagged on the record (unique within the job).
@@ -69,6 +121,10 @@ struct ProcedureContext {
   /// Whether the next step of the plan was recorded before the interruption;
   /// if so it is counted as done and the phase records nothing.
   bool skip_done_step();
+
+  drivers::Turntable& table() { return devices.table(); }
+  drivers::TerminalLink& terminal() { return devices.terminal(); }
+  drivers::Fixture& fixture() { return devices.fixture(); }
 
   /// Next terminal sample: recorded, shown live, cancellation checked.
   /// Throws DeviceError when the terminal is silent or its stream failed.

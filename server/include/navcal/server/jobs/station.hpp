@@ -10,6 +10,8 @@
 
 #include "navcal/core/scale_factor.hpp"
 #include "navcal/drivers/fixture.hpp"
+#include "navcal/drivers/nav_simulator.hpp"
+#include "navcal/drivers/terminal_control.hpp"
 #include "navcal/drivers/terminal_link.hpp"
 #include "navcal/drivers/turntable.hpp"
 
@@ -37,6 +39,12 @@ struct Station {
   std::function<std::unique_ptr<drivers::Turntable>()> make_turntable;
   std::function<std::unique_ptr<drivers::TerminalLink>()> make_terminal;
   std::shared_ptr<drivers::Fixture> fixture;
+  /// The GNSS/INS simulator (empty when the station has none).
+  std::function<std::unique_ptr<drivers::NavSimulator>()> make_simulator;
+  /// The terminal's SDK control link (its IMU source and output), empty when none.
+  std::function<std::unique_ptr<drivers::TerminalControl>()> make_terminal_control;
+  /// The terminal's raw IMU output rate [Hz], restored after a simulator item.
+  double terminal_imu_rate_hz = 200;
 
   /// Published validation truth of a virtual station (its configured error
   /// model, as JSON text), empty for hardware.
