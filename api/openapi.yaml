@@ -641,18 +641,27 @@ components:
         A calibration job request, exactly as this version accepts it. The server
         validates it (400 naming the `field` as a JSON pointer; unknown fields are
         refused), fills the specification's defaults, and returns the normalised
-        request in `Job.params`. This version runs `appearance` (the operator's
-        checklist, answered through the prompts routes) and the table items
-        `scale_factor`, `bias`, `misalignment`, `accel` and `bias_stability`; the
-        other items are known and refused as not yet runnable.
-      required: [station, items]
+        request in `Job.params`. Every item of the specification runs:
+        `appearance` (the operator's checklist, answered through the prompts
+        routes), the table items `scale_factor`, `bias`, `misalignment`, `accel`
+        and `bias_stability`, and the simulator items `velocity`, `position`,
+        `attitude` and `outage_hold`. A station runs them in that order, whatever
+        the order of `items`: the table results feed the simulator's IMU.
+      required: [station]
       additionalProperties: false
       properties:
         station: {type: string, description: Station id (see GET /stations); 404 when unknown.}
+        kind:
+          type: string
+          enum: [first, subsequent, in_use]
+          description: |
+            The kind of calibration (§7.1). Without `items` the job has every item of
+            the kind (first: all ten; subsequent and in use: appearance, velocity,
+            position, attitude, outage_hold); with `items`, each must belong to it.
         items:
           type: array
           minItems: 1
-          description: Items to run, each once.
+          description: Items to run, each once; required without `kind`.
           items: {$ref: '#/components/schemas/CalibrationItem'}
         params:
           type: object
@@ -704,6 +713,51 @@ components:
                 heading_deg: {type: number, minimum: 0, maximum: 360, default: 0}
                 dwell_s: {type: number, minimum: 1, maximum: 36000, default: 300}
                 settle_s: {type: number, minimum: 0, maximum: 3600, default: 10}
+            bias_stability:
+              type: object
+              description: One static record; B_s over the smoothing time and the Allan deviation (§7.2.3).
+              additionalProperties: false
+              properties:
+                orientation: {type: string, enum: ['+x', '-x', '+y', '-y', '+z', '-z'], default: '+z'}
+                heading_deg: {type: number, minimum: 0, maximum: 360, default: 0}
+                duration_s: {type: number, minimum: 1, maximum: 86400, default: 3600, description: At least three smoothing times; under 3600 s is a stated deviation.}
+                settle_s: {type: number, minimum: 0, maximum: 3600, default: 60}
+                smoothing_s: {type: number, minimum: 0.01, maximum: 1000, default: 10}
+            velocity:
+              $ref: '#/components/schemas/NavRunParams'
+              description: §7.2.7. Defaults runs 3, wait_s 180, record_s 900, output_rate_hz 200.
+            position:
+              $ref: '#/components/schemas/NavRunParams'
+              description: §7.2.5.1. Defaults runs 3, wait_s 180, record_s 3600, output_rate_hz 10. With attitude in the job too, these runs give both.
+            attitude:
+              $ref: '#/components/schemas/NavRunParams'
+              description: §7.2.6 on its own (refused when position is in the job; its runs serve both). Defaults as position.
+            outage_hold:
+              type: object
+              description: §7.2.8. Joint simulation for aided_s, then every signal cut once the terminal reports an aided solution.
+              additionalProperties: false
+              properties:
+                aided_s: {type: number, minimum: 30, maximum: 7200, default: 900}
+                after_s:
+                  type: array
+                  minItems: 1
+                  maxItems: 10
+                  description: Hold times after the cut, increasing.
+                  items: {type: number, minimum: 1, maximum: 14400}
+                  default: [60, 600, 3600]
+                output_rate_hz: {type: number, minimum: 1, maximum: 200, default: 10}
+            simulator:
+              type: object
+              description: Settings every simulator item of the job shares (only with a simulator item).
+              additionalProperties: false
+              properties:
+                grade: {type: string, enum: [dgnss, rtk], default: dgnss, description: The GNSS solution the simulated signal supports (§5.6).}
+                speed_mps: {type: number, minimum: 0.5, maximum: 100, default: 10, description: Cruise speed of navcal's default dynamic scenario.}
+                imu_from_job:
+                  type: integer
+                  minimum: 0
+                  default: 0
+                  description: A job whose table results feed the simulator's IMU error model (§7.2.5.1 a); 0 = this job's own table items. A job with neither runs an error-free simulated IMU, stated as a deviation.
         priority:
           type: integer
           minimum: 0
@@ -721,6 +775,7 @@ components:
         state: {$ref: '#/components/schemas/JobState'}
         progress: {type: number, minimum: 0, maximum: 1}
         message: {type: string, description: What the job is doing now, or why it failed.}
+        kind: {type: [string, 'null'], enum: [first, subsequent, in_use, null], description: The kind of calibration; null for a job of single items.}
         items:
           type: array
           items: {$ref: '#/components/schemas/CalibrationItem'}
@@ -742,6 +797,15 @@ components:
           description: What the request shortens or leaves out against the specification, in words.
           items: {type: string}
 
+    NavRunParams:
+      type: object
+      additionalProperties: false
+      properties:
+        runs: {type: integer, minimum: 1, maximum: 10, description: Repeated runs; the precision needs at least 2; under 3 is a stated deviation.}
+        wait_s: {type: number, minimum: 1, maximum: 3600, description: The recording window opens this long after the scenario starts (the terminal aligns and fixes meanwhile).}
+        record_s: {type: number, minimum: 10, maximum: 86400}
+        output_rate_hz: {type: number, minimum: 1, maximum: 200, description: The terminal's $GPFPD rate.}
+
     Step:
       type: object
       required: [seq, item, run, kind, t_start_ns, t_end_ns, state]
@@ -749,13 +813,19 @@ components:
         seq: {type: integer}
         item: {$ref: '#/components/schemas/CalibrationItem'}
         run: {type: integer, minimum: 1}
-        kind: {type: string, enum: [rate, four_position, six_position, static]}
+        kind: {type: string, enum: [rate, four_position, six_position, static, prompt, simulator_run]}
         orientation: {type: string, description: 'Body axis up, "+x" … "-z".'}
         heading_deg: {type: number, description: Table azimuth, clockwise seen from above.}
         rate_dps: {type: number, description: Table rate about up, right-handed.}
         t_start_ns: {type: integer, format: int64, description: First sample's device time tag, ns since the GPS epoch.}
         t_end_ns: {type: integer, format: int64}
         state: {type: string, enum: [done]}
+        params:
+          type: object
+          description: >-
+            What the step recorded with: turns and settling on the table; a
+            simulator run's start_ns, scenario_s, output rate, grade and seeds,
+            and for the outage run the cut's time tag cut_ns.
 
     JobPage:
       type: object
@@ -778,7 +848,9 @@ components:
         value: {type: number}
         unit: {type: string, examples: ['1', ppm, °/h]}
         U: {type: [number, 'null'], description: Expanded uncertainty; null when not stated.}
-        k: {type: number, description: Coverage factor.}
+        k: {type: [number, 'null'], description: Coverage factor.}
+        run: {type: integer, minimum: 1, description: The run of a per-run result (absent otherwise).}
+        after_s: {type: number, description: The hold time after the GNSS cut (outage_hold only).}
 
     Device:
       type: object

@@ -8,6 +8,7 @@
 
 #include "navcal/core/units.hpp"
 #include "navcal/drivers/formats/scenario_json.hpp"
+#include "navcal/drivers/gsim_simulator.hpp"
 #include "navcal/drivers/modbus_turntable.hpp"
 #include "navcal/drivers/tcp_terminal_link.hpp"
 
@@ -75,6 +76,19 @@ std::shared_ptr<Station> virtual_station_entry(drivers::emulators::VirtualStatio
     std::tie(c.host, c.port) = split_endpoint(term);
     return std::make_unique<drivers::TcpTerminalLink>(c);
   };
+  const std::string sim = vs.simulator_endpoint(), sdk = vs.terminal_sdk_endpoint();
+  st->make_simulator = [sim] {
+    drivers::GsimSimulatorConfig c;
+    std::tie(c.host, c.port) = split_endpoint(sim);
+    return std::make_unique<drivers::GsimSimulator>(c);
+  };
+  st->make_terminal_control = [sdk] {
+    drivers::TerminalControlConfig c;
+    std::tie(c.host, c.port) = split_endpoint(sdk);
+    return std::make_unique<drivers::TerminalControl>(c);
+  };
+  st->terminal_imu_rate_hz = vs.terminal().config().output_rate_hz;
+  st->longitude_rad = cfg.longitude_rad;
   // The fixture is owned by the virtual station: an aliasing pointer with no owner.
   st->fixture = std::shared_ptr<drivers::Fixture>(std::shared_ptr<void>(), &vs.fixture());
   st->validation_truth_json = validation_truth(vs.terminal().config()).dump();

@@ -46,7 +46,8 @@ TEST(JobRequest, RefusalsNameTheField) {
   EXPECT_EQ(refused_field(json{{"station", "s"}}), "/items");
   EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", json::array()}}), "/items");
   EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"scale_factor", "warp_drive"}}}), "/items/1");
-  EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"velocity"}}}), "/items/0");  // known, not runnable yet
+  EXPECT_EQ(refused_field(json{{"station", "s"}, {"kind", "second"}}), "/kind");
+  EXPECT_EQ(refused_field(json{{"station", "s"}, {"kind", "subsequent"}, {"items", {"velocity", "bias"}}}), "/items/1");
   EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"scale_factor", "scale_factor"}}}), "/items/1");
   EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"scale_factor"}}, {"colour", "red"}}), "/colour");
   EXPECT_EQ(refused_field(json{{"station", "s"}, {"items", {"scale_factor"}}, {"params", {{"bias", json::object()}}}}), "/params/bias");
@@ -108,4 +109,42 @@ TEST(JobRequest, PriorityIsAWholeNumberZeroToNine) {
     p["priority"] = bad;
     EXPECT_EQ(refused_field(p), "/priority") << bad;
   }
+}
+
+// The kinds of §7.1: without items a job has every item of its kind; with
+// items each must belong to it; the kind is kept on the stored request.
+TEST(JobRequest, CalibrationKindsGiveTheItemsOfTheSpecification) {
+  const auto first = parse_job_request(json{{"station", "s"}, {"kind", "first"}}, {});
+  EXPECT_EQ(first.items.size(), 10u);
+  EXPECT_EQ(first.to_json()["kind"], "first");
+  const auto later = parse_job_request(json{{"station", "s"}, {"kind", "subsequent"}}, {});
+  EXPECT_EQ(later.items, (std::vector<Item>{Item::Appearance, Item::Velocity, Item::Position, Item::Attitude, Item::OutageHold}));
+  EXPECT_FALSE(has_table_item(later));
+  const auto in_use = parse_job_request(json{{"station", "s"}, {"kind", "in_use"}, {"items", {"position"}}}, {});
+  EXPECT_EQ(in_use.items, (std::vector<Item>{Item::Position}));
+  const auto back = stored_job_request(later.to_json().dump(), {});
+  EXPECT_EQ(back.kind, CalibrationKind::Subsequent);
+  EXPECT_EQ(back.items, later.items);
+  EXPECT_FALSE(parse_job_request(json{{"station", "s"}, {"items", {"bias"}}}, {}).to_json().contains("kind"));
+  // The station runs the table items before the simulator items, whatever the request's order.
+  const auto mixed = parse_job_request(json{{"station", "s"}, {"items", {"velocity", "bias", "appearance"}}}, {});
+  EXPECT_EQ(run_order(mixed), (std::vector<Item>{Item::Appearance, Item::Bias, Item::Velocity}));
+}
+
+// The simulator items' defaults are the specification's; shortening is a deviation.
+TEST(JobRequest, SimulatorDefaultsAndDeviations) {
+  const auto r = parse_job_request(json{{"station", "s"}, {"items", {"velocity", "position", "attitude", "outage_hold", "bias"}}}, {});
+  EXPECT_EQ(r.velocity.runs, 3);
+  EXPECT_EQ(r.velocity.record_s, 900);
+  EXPECT_EQ(r.velocity.output_rate_hz, 200);
+  EXPECT_EQ(r.position.record_s, 3600);
+  EXPECT_EQ(r.outage_hold.after_s, (std::vector<double>{60, 600, 3600}));
+  EXPECT_TRUE(attitude_shares_position_runs(r));
+  EXPECT_FALSE(r.to_json()["params"].contains("attitude")) << "attitude's runs are position's";
+  for (const auto& d : r.deviations()) EXPECT_EQ(d.rfind("bias:", 0), std::string::npos) << d;
+  EXPECT_TRUE(r.deviations().empty()) << json(r.deviations()).dump();
+  const auto short_runs = parse_job_request(json::parse(R"({"station": "s", "items": ["velocity"],
+      "params": {"velocity": {"runs": 2, "record_s": 60}}})"), {});
+  const auto d = short_runs.deviations();
+  ASSERT_EQ(d.size(), 3u) << json(d).dump();  // fewer runs, shorter record, and no table results for the IMU
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <span>
+#include <sstream>
 #include <tuple>
 #include <utility>
 #include <nlohmann/json.hpp>
@@ -10,7 +11,10 @@
 #include <string>
 
 #include "navcal/core/allan.hpp"
+#include "navcal/core/record_compare.hpp"
 #include "navcal/core/uncertainty.hpp"
+#include "navcal/drivers/formats/navcal_csv.hpp"
+#include "navcal/drivers/formats/record_reader.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/server/jobs/appearance.hpp"
 #include "navcal/server/jobs/record_export.hpp"
@@ -240,10 +244,209 @@ std::vector<db::ResultRow> appearance_results(std::span<const db::SampleStore::E
   return out;
 }
 
-bool has_table_item(const JobRequest& req) {
-  for (const Item i : {Item::ScaleFactor, Item::Bias, Item::Misalignment, Item::Accel, Item::BiasStability})
-    if (req.has(i)) return true;
-  return false;
+core::ImuErrorModel simulator_imu_model(std::span<const db::ResultRow> rows) {
+  core::ImuErrorModel m;
+  const auto axis = [](const std::string& a) { return a == "x" ? 0 : a == "y" ? 1 : a == "z" ? 2 : -1; };
+  for (const auto& r : rows) {
+    if (!std::isfinite(r.value)) continue;
+    const int i = axis(r.axis);
+    const Pair* pair = nullptr;
+    for (const auto& pp : kPairs)
+      if (r.axis == pp.name) pair = &pp;
+    if (r.item == "scale_factor" && r.quantity == "K_error_ppm" && i >= 0) m.gyro.scale_factor_error[i] = r.value * 1e-6;
+    if (r.item == "bias" && r.quantity == "bias_dph" && i >= 0) m.gyro.bias_radps[i] = core::dph_to_radps(r.value);
+    if (r.item == "misalignment" && r.quantity == "misalignment_arcsec" && pair)
+      m.gyro.misalignment_rad(pair->i, pair->j) = core::arcsec_to_rad(r.value);
+    if (r.item == "accel" && r.quantity == "bias_mps2" && i >= 0) m.accel.bias_mps2[i] = r.value;
+    if (r.item == "accel" && r.quantity == "K_error_ppm" && i >= 0) m.accel.scale_factor_error[i] = r.value * 1e-6;
+    if (r.item == "accel" && r.quantity == "misalignment_arcsec" && pair)
+      m.accel.misalignment_rad(pair->i, pair->j) = core::arcsec_to_rad(r.value);
+  }
+  // One white-noise level per triad: the largest of the three axes' ARW.
+  for (const auto& r : rows)
+    if (r.item == "bias_stability" && r.quantity == "angle_random_walk_dpsh" && std::isfinite(r.value) && r.value > 0)
+      m.gyro.arw_radpsqrts = std::max(m.gyro.arw_radpsqrts, core::dpsh_to_radpssqrt(r.value));
+  return m;
+}
+
+namespace {
+
+constexpr const char* kNavVersion = "record_compare/1";
+
+db::ResultRow nav_row(Item item, const std::string& axis, const std::string& q, double value, const std::string& unit,
+                      const core::UncertaintyBudget& b, double scale, int run, const nlohmann::json& params) {
+  db::ResultRow r = row(item, axis, q, value, unit, b, scale);
+  r.estimator_version = kNavVersion;
+  r.run = run;
+  r.params_json = params.dump();
+  return r;
+}
+
+struct SimRunRecord {
+  int run = 0;
+  nlohmann::json params;
+  std::vector<core::NavEpoch> terminal, truth;
+};
+
+/// The epochs as `navcal analyze` reads them from the exported stream: through
+/// the navcal CSV writer and reader (0.1 mm, 0.1 mm/s, 1e-7°), in pieces, so
+/// that a job's results and an offline analysis of its exported streams agree
+/// to the last bit.
+std::vector<core::NavEpoch> as_exported(const std::vector<core::NavEpoch>& epochs) {
+  constexpr std::size_t kPiece = 1 << 16;
+  std::vector<core::NavEpoch> out;
+  out.reserve(epochs.size());
+  for (std::size_t i = 0; i < epochs.size(); i += kPiece) {
+    std::ostringstream text;
+    const std::size_t n = std::min(kPiece, epochs.size() - i);
+    drivers::formats::write_nav_csv(text, std::span(epochs).subspan(i, n));
+    const auto back = drivers::formats::read_record(text.str(), drivers::formats::Format::Csv).nav;
+    if (back.size() != n) throw std::invalid_argument("the stream does not survive its CSV export (" + std::to_string(back.size()) +
+                                                      " of " + std::to_string(n) + " epochs read back)");
+    for (std::size_t k = 0; k < n; ++k) {
+      core::NavEpoch e = back[k];
+      e.host_steady_ns = epochs[i + k].host_steady_ns;  // not exported; not used by the comparison
+      e.host_system_ns = epochs[i + k].host_system_ns;
+      out.push_back(e);
+    }
+  }
+  return out;
+}
+
+/// The recording windows of an item's simulator runs, read back from the store.
+std::vector<SimRunRecord> simulator_runs(const std::shared_ptr<db::Database>& db, std::int64_t job_id, Item item) {
+  const db::SampleStore store(db);
+  std::vector<SimRunRecord> out;
+  for (const auto& s : db::StepRepository(db).for_job(job_id)) {
+    if (s.kind != "simulator_run" || s.item != to_string(item)) continue;
+    SimRunRecord r;
+    r.params = nlohmann::json::parse(s.params_json);
+    r.run = r.params.value("run", static_cast<int>(out.size()) + 1);
+    r.terminal = as_exported(store.read_nav(job_id, "terminal.nav", s.t_start_ns, s.t_end_ns));
+    r.truth = as_exported(
+        store.read_nav(job_id, "simulator.truth", s.t_start_ns - core::kNsPerSecond, s.t_end_ns + core::kNsPerSecond));
+    if (r.terminal.size() < 2 || r.truth.size() < 2)
+      throw std::invalid_argument(std::string(to_string(item)) + " run " + std::to_string(r.run) + ": the record holds " +
+                                  std::to_string(r.terminal.size()) + " terminal epochs and " + std::to_string(r.truth.size()) +
+                                  " truth epochs in its window");
+    out.push_back(std::move(r));
+  }
+  if (out.empty()) throw std::invalid_argument(std::string("the record holds no simulator run of ") + std::string(to_string(item)));
+  return out;
+}
+
+core::NavCompareOptions compare_options(const Station& station) {
+  core::NavCompareOptions o;
+  o.reference_uncertainty = station.simulator_truth_uncertainty;
+  o.threads = 1;  // the runner's own thread; the results do not depend on it
+  return o;
+}
+
+nlohmann::json run_params(const SimRunRecord& r, const core::NavRunResult& res) {
+  nlohmann::json p = r.params;
+  p["epochs"] = res.epochs;
+  p["dropped_no_solution"] = res.dropped_no_solution;
+  p["dropped_gap"] = res.dropped_gap;
+  return p;
+}
+
+std::vector<db::ResultRow> nav_item_results(const std::shared_ptr<db::Database>& db, std::int64_t job_id, Item item,
+                                            const JobRequest& req, const Station& station) {
+  const Item recorded = item == Item::Attitude && attitude_shares_position_runs(req) ? Item::Position : item;
+  const auto runs = simulator_runs(db, job_id, recorded);
+  const auto opts = compare_options(station);
+  std::vector<core::NavRunResult> res;
+  std::vector<db::ResultRow> out;
+  const double deg = core::rad_to_deg(1.0);
+  for (const auto& r : runs) {
+    core::NavRunResult x;
+    try {
+      x = core::compare_run(r.terminal, r.truth, opts);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string(to_string(item)) + " run " + std::to_string(r.run) + ": " + e.what());
+    }
+    const nlohmann::json p = run_params(r, x);
+    if (item == Item::Velocity) {
+      if (!x.has_velocity) throw std::invalid_argument("velocity run " + std::to_string(r.run) + ": no velocity to compare");
+      out.push_back(nav_row(item, "3d", "deviation_mps", x.velocity.deviation_mps, "m/s", x.velocity.budget, 1.0, r.run, p));
+    } else if (item == Item::Position) {
+      if (!x.has_position) throw std::invalid_argument("position run " + std::to_string(r.run) + ": no position to compare");
+      out.push_back(nav_row(item, "3d", "deviation_m", x.position.deviation_m, "m", x.position.budget, 1.0, r.run, p));
+      out.push_back(nav_row(item, "h", "horizontal_rms_m", x.position.horizontal_rms_m, "m", x.position.horizontal_budget, 1.0, r.run, p));
+      out.push_back(nav_row(item, "v", "vertical_rms_m", x.position.vertical_rms_m, "m", x.position.vertical_budget, 1.0, r.run, p));
+    } else {
+      if (!x.has_attitude) throw std::invalid_argument("attitude run " + std::to_string(r.run) + ": no attitude to compare");
+      out.push_back(nav_row(item, "3d", "deviation_deg", x.attitude.deviation_rad * deg, "°", x.attitude.budget, deg, r.run, p));
+      out.push_back(nav_row(item, "heading", "rms_deg", x.attitude.heading.rms * deg, "°", x.attitude.heading.rms_budget, deg, r.run, p));
+      out.push_back(nav_row(item, "pitch", "rms_deg", x.attitude.pitch.rms * deg, "°", x.attitude.pitch.rms_budget, deg, r.run, p));
+      out.push_back(nav_row(item, "roll", "rms_deg", x.attitude.roll.rms * deg, "°", x.attitude.roll.rms_budget, deg, r.run, p));
+    }
+    res.push_back(std::move(x));
+  }
+  if (res.size() >= 2) {
+    const core::NavPrecision pr = core::precision_across_runs(res);
+    const nlohmann::json p = {{"runs", pr.runs}};
+    if (item == Item::Velocity)
+      out.push_back(nav_row(item, "3d", "precision_mps", pr.velocity_mps, "m/s", pr.velocity_budget, 1.0, 0, p));
+    else if (item == Item::Position)
+      out.push_back(nav_row(item, "3d", "precision_m", pr.position_m, "m", pr.position_budget, 1.0, 0, p));
+    else
+      out.push_back(nav_row(item, "3d", "precision_deg", pr.attitude_rad * deg, "°", pr.attitude_budget, deg, 0, p));
+  }
+  return out;
+}
+
+std::vector<db::ResultRow> outage_results(const std::shared_ptr<db::Database>& db, std::int64_t job_id,
+                                          const JobRequest& req, const Station& station) {
+  const auto runs = simulator_runs(db, job_id, Item::OutageHold);
+  const auto& r = runs.front();
+  if (!r.params.contains("cut_ns")) throw std::invalid_argument("the outage run's record has no GNSS cut");
+  core::OutageOptions oo;
+  oo.cut_t = r.params["cut_ns"].get<core::GpsTimeNs>();
+  oo.after_s = req.outage_hold.after_s;
+  core::OutageHold h;
+  try {
+    h = core::outage_hold(r.terminal, r.truth, oo, compare_options(station));
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("outage_hold: ") + e.what());
+  }
+  std::vector<db::ResultRow> out;
+  for (const auto& pt : h.hold) {
+    if (!pt.available)
+      throw std::invalid_argument("outage_hold: the record does not reach " + nlohmann::json(pt.after_s).dump() + " s after the cut");
+    nlohmann::json p = r.params;
+    p["epochs"] = pt.epochs;
+    p["rms_3d_m"] = pt.rms_3d_m;
+    p["max_3d_m"] = pt.max_3d_m;
+    p["error_frame"] = core::to_string(h.error_frame);
+    const core::UncertaintyBudget none;
+    auto add = [&](const char* axis, double v, const core::UncertaintyBudget& b) {
+      db::ResultRow row3 = nav_row(Item::OutageHold, axis, "error_m", v, "m", b, 1.0, 0, p);
+      row3.after_s = pt.after_s;
+      out.push_back(std::move(row3));
+    };
+    add("3d", pt.error_3d_m, pt.budget);
+    add("h", pt.horizontal_m, none);
+    add("v", pt.vertical_m, none);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<db::ResultRow> simulator_results(const std::shared_ptr<db::Database>& db, std::int64_t job_id,
+                                             const JobRequest& req, const Station& station) {
+  std::vector<db::ResultRow> out;
+  for (const Item item : {Item::Velocity, Item::Position, Item::Attitude}) {
+    if (!req.has(item)) continue;
+    auto more = nav_item_results(db, job_id, item, req, station);
+    out.insert(out.end(), more.begin(), more.end());
+  }
+  if (req.has(Item::OutageHold)) {
+    auto more = outage_results(db, job_id, req, station);
+    out.insert(out.end(), more.begin(), more.end());
+  }
+  return out;
 }
 
 std::vector<db::ResultRow> analyse_job(const std::shared_ptr<db::Database>& db, std::int64_t job_id,
@@ -255,6 +458,10 @@ std::vector<db::ResultRow> analyse_job(const std::shared_ptr<db::Database>& db, 
     if (out.size() < appearance_checklist().size())
       throw std::invalid_argument("the record holds " + std::to_string(out.size()) + " of the " +
                                   std::to_string(appearance_checklist().size()) + " answers of the appearance checklist");
+  }
+  {
+    auto sim = simulator_results(db, job_id, req, station);
+    out.insert(out.end(), sim.begin(), sim.end());
   }
   if (!has_table_item(req)) return out;
   const std::vector<core::TurntableRow> rows = turntable_rows(db, job_id);

@@ -108,9 +108,47 @@ const std::vector<Item>& known_items() {
 }
 
 const std::vector<Item>& runnable_items() {
-  static const std::vector<Item> items{Item::Appearance, Item::ScaleFactor, Item::Bias, Item::Misalignment,
-                                       Item::Accel, Item::BiasStability};
+  static const std::vector<Item> items{Item::Appearance, Item::ScaleFactor, Item::Bias,     Item::Misalignment,
+                                       Item::Velocity,   Item::Position,    Item::Attitude, Item::OutageHold,
+                                       Item::Accel,      Item::BiasStability};
   return items;
+}
+
+std::string_view to_string(CalibrationKind k) {
+  switch (k) {
+    case CalibrationKind::First: return "first";
+    case CalibrationKind::Subsequent: return "subsequent";
+    case CalibrationKind::InUse: return "in_use";
+  }
+  return "first";
+}
+
+const std::vector<Item>& items_of(CalibrationKind k) {
+  static const std::vector<Item> first{Item::Appearance, Item::ScaleFactor, Item::Bias,       Item::Misalignment,
+                                       Item::Velocity,   Item::Position,    Item::Attitude,   Item::OutageHold,
+                                       Item::Accel,      Item::BiasStability};
+  static const std::vector<Item> later{Item::Appearance, Item::Velocity, Item::Position, Item::Attitude, Item::OutageHold};
+  return k == CalibrationKind::First ? first : later;
+}
+
+bool is_simulator_item(Item item) {
+  return item == Item::Velocity || item == Item::Position || item == Item::Attitude || item == Item::OutageHold;
+}
+
+bool has_table_item(const JobRequest& req) {
+  for (const Item i : {Item::ScaleFactor, Item::Bias, Item::Misalignment, Item::Accel, Item::BiasStability})
+    if (req.has(i)) return true;
+  return false;
+}
+
+bool attitude_shares_position_runs(const JobRequest& req) { return req.has(Item::Position) && req.has(Item::Attitude); }
+
+std::vector<Item> run_order(const JobRequest& req) {
+  std::vector<Item> out;
+  for (const Item i : {Item::Appearance, Item::ScaleFactor, Item::Misalignment, Item::Bias, Item::Accel,
+                       Item::BiasStability, Item::Velocity, Item::Position, Item::Attitude, Item::OutageHold})
+    if (req.has(i)) out.push_back(i);
+  return out;
 }
 
 bool JobRequest::has(Item item) const { return std::find(items.begin(), items.end(), item) != items.end(); }
@@ -144,6 +182,18 @@ json BiasStabilityParams::to_json() const {
           {"settle_s", settle_s}, {"smoothing_s", smoothing_s}};
 }
 
+json NavRunParams::to_json() const {
+  return {{"runs", runs}, {"wait_s", wait_s}, {"record_s", record_s}, {"output_rate_hz", output_rate_hz}};
+}
+
+json OutageHoldParams::to_json() const {
+  return {{"aided_s", aided_s}, {"after_s", after_s}, {"output_rate_hz", output_rate_hz}};
+}
+
+json SimulatorParams::to_json() const {
+  return {{"grade", grade}, {"speed_mps", speed_mps}, {"imu_from_job", imu_from_job}};
+}
+
 json AccelParams::to_json() const { return {{"heading_deg", heading_deg}, {"dwell_s", dwell_s}, {"settle_s", settle_s}}; }
 
 std::vector<std::string> JobRequest::deviations() const {
@@ -163,6 +213,25 @@ std::vector<std::string> JobRequest::deviations() const {
   if (has(Item::BiasStability) && bias_stability.duration_s < 3600)
     d.push_back("bias_stability: a static record of " + num(bias_stability.duration_s) +
                 " s, shorter than the ≈ 1 h of §7.2.3");
+  const auto runs = [&](Item item, const NavRunParams& p, double spec_record_s) {
+    const std::string id(to_string(item));
+    if (p.runs < 3) d.push_back(id + ": " + std::to_string(p.runs) + " run(s), fewer than the 3 of the specification");
+    if (p.wait_s < 180) d.push_back(id + ": recording starts " + num(p.wait_s) + " s into the run, before the 3 min after lock");
+    if (p.record_s < spec_record_s)
+      d.push_back(id + ": " + num(p.record_s) + " s recorded per run, shorter than the specification's " + num(spec_record_s) + " s");
+  };
+  if (has(Item::Velocity)) runs(Item::Velocity, velocity, 900);
+  if (has(Item::Position)) runs(Item::Position, position, 3600);
+  if (has(Item::Attitude) && !attitude_shares_position_runs(*this)) runs(Item::Attitude, attitude, 3600);
+  if (has(Item::OutageHold)) {
+    if (outage_hold.aided_s < 900)
+      d.push_back("outage_hold: the cut after " + num(outage_hold.aided_s) + " s of joint simulation, before the 15 min of §7.2.8");
+    const double longest = *std::max_element(outage_hold.after_s.begin(), outage_hold.after_s.end());
+    if (longest < 3600) d.push_back("outage_hold: held " + num(longest) + " s after the cut, short of the 3600 s of §7.2.8");
+  }
+  const bool sim = has(Item::Velocity) || has(Item::Position) || has(Item::Attitude) || has(Item::OutageHold);
+  if (sim && !has_table_item(*this) && simulator.imu_from_job == 0)
+    d.push_back("simulator: the IMU error model was not loaded with turntable results (§7.2.5.1 a); the simulated IMU is error-free");
   return d;
 }
 
@@ -173,22 +242,40 @@ json JobRequest::to_json() const {
   if (has(Item::Bias)) params["bias"] = bias.to_json();
   if (has(Item::Accel)) params["accel"] = accel.to_json();
   if (has(Item::BiasStability)) params["bias_stability"] = bias_stability.to_json();
+  if (has(Item::Velocity)) params["velocity"] = velocity.to_json();
+  if (has(Item::Position)) params["position"] = position.to_json();
+  if (has(Item::Attitude) && !attitude_shares_position_runs(*this)) params["attitude"] = attitude.to_json();
+  if (has(Item::OutageHold)) params["outage_hold"] = outage_hold.to_json();
+  if (has(Item::Velocity) || has(Item::Position) || has(Item::Attitude) || has(Item::OutageHold))
+    params["simulator"] = simulator.to_json();
   json ids = json::array();
   for (auto i : items) ids.push_back(std::string(to_string(i)));
-  return {{"station", station}, {"items", ids}, {"params", params}, {"priority", priority}, {"deviations", deviations()}};
+  json out = {{"station", station}, {"items", ids}, {"params", params}, {"priority", priority}, {"deviations", deviations()}};
+  if (kind) out["kind"] = std::string(to_string(*kind));
+  return out;
 }
 
 JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
   if (!body.is_object()) bad("", "the request body must be a JSON object");
-  reject_unknown_keys(body, "", {"station", "items", "params", "priority"});
+  reject_unknown_keys(body, "", {"station", "kind", "items", "params", "priority"});
   JobRequest r;
 
   if (!body.contains("station")) bad("/station", "missing: the id of the station to run on (see GET /api/v1/stations)");
   if (!body["station"].is_string() || body["station"].get<std::string>().empty()) bad("/station", "must be a non-empty string");
   r.station = body["station"].get<std::string>();
 
-  if (!body.contains("items")) bad("/items", "missing: a list of calibration items, e.g. [\"scale_factor\"]");
-  const json& items = body["items"];
+  if (body.contains("kind")) {
+    const json& k = body["kind"];
+    for (const auto kk : {CalibrationKind::First, CalibrationKind::Subsequent, CalibrationKind::InUse})
+      if (k.is_string() && k.get<std::string>() == to_string(kk)) r.kind = kk;
+    if (!r.kind) bad("/kind", "must be \"first\", \"subsequent\" or \"in_use\" (§7.1), got " + k.dump());
+  }
+  if (!body.contains("items") && !r.kind)
+    bad("/items", "missing: a list of calibration items, e.g. [\"scale_factor\"], or a calibration kind");
+  json kind_items = json::array();
+  if (r.kind)
+    for (const auto i : items_of(*r.kind)) kind_items.push_back(std::string(to_string(i)));
+  const json& items = body.contains("items") ? body["items"] : kind_items;
   if (!items.is_array() || items.empty()) bad("/items", "must be a non-empty array of item ids");
   for (std::size_t i = 0; i < items.size(); ++i) {
     const std::string f = "/items/" + std::to_string(i);
@@ -200,6 +287,12 @@ JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
     if (std::find(runnable.begin(), runnable.end(), *item) == runnable.end())
       bad(f, "item '" + id + "' cannot be run by this version of navcal yet; runnable: " + item_list(runnable));
     if (r.has(*item)) bad(f, "item '" + id + "' is listed twice");
+    if (r.kind) {
+      const auto& of = items_of(*r.kind);
+      if (std::find(of.begin(), of.end(), *item) == of.end())
+        bad(f, "item '" + id + "' is not part of a " + std::string(to_string(*r.kind)) + " calibration (§7.1: " +
+                   item_list(of) + ")");
+    }
     r.items.push_back(*item);
   }
 
@@ -212,10 +305,67 @@ JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
 
   json params = body.value("params", json::object());
   if (!params.is_object()) bad("/params", "must be an object keyed by item id");
+  const bool sim = r.has(Item::Velocity) || r.has(Item::Position) || r.has(Item::Attitude) || r.has(Item::OutageHold);
   for (auto it = params.begin(); it != params.end(); ++it) {
+    if (it.key() == "simulator") {
+      if (!sim) bad("/params/simulator", "simulator settings given, but /items has no simulator item");
+      continue;
+    }
     const auto item = item_from(it.key());
     if (!item || !r.has(*item))
       bad("/params/" + it.key(), "parameters given for item '" + it.key() + "', which is not in /items");
+  }
+  if (params.contains("attitude") && attitude_shares_position_runs(r))
+    bad("/params/attitude", "attitude shares the position runs when both are in the job: give their parameters under /params/position");
+  const auto nav_runs = [&](const char* key, NavRunParams& p) {
+    if (!params.contains(key)) return;
+    const std::string base = std::string("/params/") + key;
+    const json& o = object_in(params, key, {"runs", "wait_s", "record_s", "output_rate_hz"});
+    if (o.contains("runs")) {
+      if (!o["runs"].is_number_integer() || o["runs"].get<std::int64_t>() < 1 || o["runs"].get<std::int64_t>() > 10)
+        bad(base + "/runs", "must be a whole number 1…10 (the precision needs at least 2), got " + o["runs"].dump());
+      p.runs = o["runs"].get<int>();
+    }
+    if (o.contains("wait_s")) p.wait_s = number_in(o["wait_s"], base + "/wait_s", 1, 3600, "s");
+    if (o.contains("record_s")) p.record_s = number_in(o["record_s"], base + "/record_s", 10, 86400, "s");
+    if (o.contains("output_rate_hz")) p.output_rate_hz = number_in(o["output_rate_hz"], base + "/output_rate_hz", 1, 200, "Hz");
+  };
+  nav_runs("velocity", r.velocity);
+  nav_runs("position", r.position);
+  nav_runs("attitude", r.attitude);
+  if (params.contains("outage_hold")) {
+    const std::string base = "/params/outage_hold";
+    const json& o = object_in(params, "outage_hold", {"aided_s", "after_s", "output_rate_hz"});
+    auto& p = r.outage_hold;
+    if (o.contains("aided_s")) p.aided_s = number_in(o["aided_s"], base + "/aided_s", 30, 7200, "s");
+    if (o.contains("after_s")) {
+      const json& a = o["after_s"];
+      if (!a.is_array() || a.empty() || a.size() > 10) bad(base + "/after_s", "must be an array of 1 to 10 hold times in s");
+      p.after_s.clear();
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        const double v = number_in(a[i], base + "/after_s/" + std::to_string(i), 1, 14400, "s");
+        if (!p.after_s.empty() && v <= p.after_s.back())
+          bad(base + "/after_s/" + std::to_string(i), "hold times must increase, got " + a[i].dump() + " after " + json(p.after_s.back()).dump());
+        p.after_s.push_back(v);
+      }
+    }
+    if (o.contains("output_rate_hz")) p.output_rate_hz = number_in(o["output_rate_hz"], base + "/output_rate_hz", 1, 200, "Hz");
+  }
+  if (params.contains("simulator")) {
+    const std::string base = "/params/simulator";
+    const json& o = object_in(params, "simulator", {"grade", "speed_mps", "imu_from_job"});
+    auto& p = r.simulator;
+    if (o.contains("grade")) {
+      if (!o["grade"].is_string() || (o["grade"] != "dgnss" && o["grade"] != "rtk"))
+        bad(base + "/grade", "must be \"dgnss\" or \"rtk\" (§5.6), got " + o["grade"].dump());
+      p.grade = o["grade"].get<std::string>();
+    }
+    if (o.contains("speed_mps")) p.speed_mps = number_in(o["speed_mps"], base + "/speed_mps", 0.5, 100, "m/s");
+    if (o.contains("imu_from_job")) {
+      if (!o["imu_from_job"].is_number_integer() || o["imu_from_job"].get<std::int64_t>() < 0)
+        bad(base + "/imu_from_job", "must be the id of a job with table results (or 0 for this job's), got " + o["imu_from_job"].dump());
+      p.imu_from_job = o["imu_from_job"].get<std::int64_t>();
+    }
   }
 
   if (params.contains("scale_factor")) {

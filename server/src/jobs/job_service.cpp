@@ -13,6 +13,7 @@
 
 #include "navcal/core/units.hpp"
 #include "navcal/db/repositories.hpp"
+#include "navcal/drivers/formats/navcal_csv.hpp"
 #include "navcal/drivers/device_error.hpp"
 #include "navcal/server/api_error.hpp"
 #include "navcal/server/jobs/analysis.hpp"
@@ -22,6 +23,7 @@
 #include "navcal/server/jobs/job_state.hpp"
 #include "navcal/server/jobs/procedure.hpp"
 #include "navcal/server/jobs/record_export.hpp"
+#include "navcal/server/jobs/simulator_procedures.hpp"
 #include "navcal/server/jobs/station.hpp"
 #include "navcal/server/jobs/table_procedures.hpp"
 #include "navcal/core/uncertainty.hpp"
@@ -53,6 +55,7 @@ json job_json(const db::JobRow& j) {
           {"state", j.state},
           {"progress", j.progress},
           {"message", j.message},
+          {"kind", req.value("kind", json(nullptr))},
           {"items", req.value("items", json::array())},
           {"params", req.value("params", json::object())},
           {"created_by", j.created_by},
@@ -78,6 +81,8 @@ json result_json(const db::ResultRow& r) {
     const auto rr = core::round_for_report(r.value, r.U);
     j["reported"] = {{"value", format_fixed(rr.value, rr.decimals)}, {"U", format_fixed(rr.U, rr.decimals)}};
   }
+  if (r.run > 0) j["run"] = r.run;
+  if (std::isfinite(r.after_s)) j["after_s"] = r.after_s;
   json budget = json::parse(r.budget_json.empty() ? "null" : r.budget_json, nullptr, false);
   if (!budget.is_discarded() && !budget.is_null()) j["budget"] = budget;
   return j;
@@ -119,6 +124,24 @@ struct JobService::Impl {
       audit.append(actor, action, detail);
     } catch (const std::exception& e) {
       spdlog::error("audit log: could not record {} by {} ({}): {}", action, actor, detail, e.what());
+    }
+  }
+
+  /// "44651 samples" or "12000 samples, 3100 epochs, 12 events": what the record holds.
+  std::string record_summary(std::int64_t id) const noexcept {
+    try {
+      std::int64_t imu = 0, nav = 0, ev = 0;
+      for (const auto& s : samples.streams(id)) {
+        if (s.name == "terminal.imu") imu += s.count;
+        else if (s.name == "terminal.nav" || s.name == "simulator.truth") nav += s.count;
+        else ev += s.count;
+      }
+      std::string out = std::to_string(imu) + " samples";
+      if (nav) out += ", " + std::to_string(nav) + " navigation epochs";
+      if (ev) out += ", " + std::to_string(ev) + " events";
+      return out;
+    } catch (const std::exception& e) {
+      return std::string("a record that cannot be read (") + e.what() + ")";
     }
   }
 
@@ -273,11 +296,41 @@ struct JobService::Impl {
       ctx.steps_done_before = static_cast<int>(steps.for_job(job.id).size());
       ctx.next_step_seq = 0;
 
+      // The simulator's IMU error model (§7.2.5.1 a): the table results of the
+      // job named in the request, or of this job's own table items, analysed
+      // from the record so far (they run first); on the step's record.
+      std::optional<core::ImuErrorModel> sim_imu;
+      auto imu_model = [&]() -> const core::ImuErrorModel& {
+        if (sim_imu) return *sim_imu;
+        std::vector<db::ResultRow> rows;
+        if (req.simulator.imu_from_job > 0) {
+          rows = results.for_job(req.simulator.imu_from_job);
+          if (rows.empty())
+            throw std::runtime_error("job " + std::to_string(req.simulator.imu_from_job) +
+                                     " has no results to feed the simulator's IMU error model");
+        } else if (has_table_item(req)) {
+          JobRequest table = req;
+          table.items.clear();
+          for (const auto i : req.items)
+            if (!is_simulator_item(i) && i != Item::Appearance) table.items.push_back(i);
+          try {
+            rows = analyse_job(db, job.id, table, st);
+          } catch (const std::invalid_argument& e) {
+            throw std::runtime_error(std::string("the table results for the simulator's IMU could not be analysed: ") + e.what());
+          }
+        }
+        sim_imu = simulator_imu_model(rows);
+        return *sim_imu;
+      };
+      const auto planned = [&](Item item) {
+        return is_simulator_item(item) ? planned_simulator_s(item, req) : planned_device_s(item, req);
+      };
       // The plan: each item's device time, for the job's progress.
+      const std::vector<Item> order = run_order(req);
       double total_s = 0, done_s = 0;
-      for (const auto item : req.items) total_s += planned_device_s(item, req);
-      for (const auto item : req.items) {
-        const double item_s = planned_device_s(item, req);
+      for (const auto item : order) total_s += planned(item);
+      for (const auto item : order) {
+        const double item_s = planned(item);
         const std::string label(to_string(item));
         const PhaseProgress item_progress = [&](double f, const std::string& m) {
           progress(total_s > 0 ? (done_s + std::clamp(f, 0.0, 1.0) * item_s) / total_s : 0.0, label + ": " + m);
@@ -291,7 +344,10 @@ struct JobService::Impl {
           case Item::Bias: run_bias(ctx, req.bias, item_progress); break;
           case Item::Accel: run_accel(ctx, req.accel, item_progress); break;
           case Item::BiasStability: run_bias_stability(ctx, req.bias_stability, item_progress); break;
-          default: throw std::logic_error("item " + label + " has no procedure");
+          case Item::Velocity: run_velocity(ctx, req, imu_model(), item_progress); break;
+          case Item::Position: run_position(ctx, req, imu_model(), item_progress); break;
+          case Item::Attitude: run_attitude(ctx, req, imu_model(), item_progress); break;
+          case Item::OutageHold: run_outage_hold(ctx, req, imu_model(), item_progress); break;
         }
         done_s += item_s;
       }
@@ -299,8 +355,7 @@ struct JobService::Impl {
       recorder.flush();
 
       // Acquisition is over: the results come from the stored record alone.
-      if (!jobs.transition(job.id, "running", "analysing", "analysing the record of " +
-                                                              std::to_string(recorder.count()) + " samples"))
+      if (!jobs.transition(job.id, "running", "analysing", "analysing the record of " + record_summary(job.id)))
         throw std::runtime_error("the job left 'running' while its station held it");
       current = "analysing";
       publish_job(job.id);
@@ -317,7 +372,7 @@ struct JobService::Impl {
       }
       results.add(rows);
       final_state = "done";
-      final_message = std::to_string(rows.size()) + " results from " + std::to_string(recorder.count()) + " samples";
+      final_message = std::to_string(rows.size()) + " results from " + record_summary(job.id);
     } catch (const JobCancelled& e) {
       final_state = "cancelled";
       final_message = e.what();
@@ -340,7 +395,7 @@ struct JobService::Impl {
       final_message += std::string("; and the last samples could not be stored: ") + e.what();
     }
     devices.release();  // table stopped, scenario stopped and RF off, links closed
-    if (final_state != "done") final_message += " (" + std::to_string(recorder.count()) + " samples kept in the record)";
+    if (final_state != "done") final_message += " (" + record_summary(job.id) + " kept in the record)";
     const auto from = job_state_from(current), to = job_state_from(final_state);
     if (!from || !to || !can_transition(*from, *to))
       spdlog::error("job {}: no transition from '{}' to '{}'", job.id, current, final_state);
@@ -393,6 +448,14 @@ nlohmann::json JobService::create(const nlohmann::json& body, const std::string&
     if (it->second->station->inner_rate_limit_radps > 0) limit_dps = core::radps_to_dps(it->second->station->inner_rate_limit_radps);
   }
   const JobRequest req = parse_job_request(body, {limit_dps});
+  if (req.simulator.imu_from_job > 0) {
+    const auto from = impl_->jobs.get(req.simulator.imu_from_job);
+    if (!from || impl_->results.for_job(req.simulator.imu_from_job).empty())
+      throw ApiError(400, "Invalid job request",
+                     "job " + std::to_string(req.simulator.imu_from_job) +
+                         (from ? " has no results" : " does not exist") + ": the simulator's IMU takes a job's table results",
+                     "/params/simulator/imu_from_job");
+  }
   const auto id = impl_->jobs.create(req.station, req.to_json().dump(), user, req.priority);
   impl_->record(user, "job.create", "job " + std::to_string(id) + " on " + req.station + ": " + req.to_json().dump());
   impl_->cv.notify_all();
@@ -446,9 +509,11 @@ nlohmann::json JobService::steps(std::int64_t id) const {
   std::map<std::string, int> runs;  // the run of a step within its item and kind (1, 2, …)
   for (const auto& s : impl_->steps.for_job(id)) {
     const int run = ++runs[s.item + "/" + s.kind];
+    json params = json::parse(s.params_json, nullptr, false);
+    if (params.is_discarded()) params = json::object();
     out["steps"].push_back({{"seq", s.seq}, {"item", s.item}, {"run", run}, {"kind", s.kind},
                             {"orientation", s.orientation}, {"heading_deg", s.heading_deg}, {"rate_dps", s.rate_dps},
-                            {"t_start_ns", s.t_start_ns}, {"t_end_ns", s.t_end_ns}, {"state", "done"}});
+                            {"t_start_ns", s.t_start_ns}, {"t_end_ns", s.t_end_ns}, {"state", "done"}, {"params", params}});
   }
   return out;
 }
@@ -475,7 +540,21 @@ std::string JobService::stream_csv(std::int64_t id, const std::string& name, std
                    "job " + std::to_string(id) + " has no stream '" + name + "' (streams: " + (names.empty() ? "none" : names) + ")");
   if (to_ns < from_ns) throw ApiError(400, "Invalid query", "to_ns is before from_ns", "to_ns");
   std::ostringstream out;
-  write_turntable_record_csv(impl_->db, id, out, {from_ns, to_ns});
+  if (name == "terminal.imu") {
+    write_turntable_record_csv(impl_->db, id, out, {from_ns, to_ns});
+  } else if (name == "terminal.nav" || name == "simulator.truth") {
+    // The navcal CSV columns `navcal analyze nav|outage` reads (with the solution column).
+    drivers::formats::write_nav_csv(out, impl_->samples.read_nav(id, name, from_ns, to_ns));
+  } else {
+    // Event streams (operator, environment): the time tag and the event's JSON text.
+    out << "t_ns,event\n";
+    for (const auto& e : impl_->samples.read_events(id, name)) {
+      if (e.t_ns < from_ns || e.t_ns > to_ns) continue;
+      std::string q = e.json;
+      for (std::size_t p = 0; (p = q.find('"', p)) != std::string::npos; p += 2) q.insert(p, 1, '"');
+      out << e.t_ns << ",\"" << q << "\"\n";
+    }
+  }
   return std::move(out).str();
 }
 

@@ -8,6 +8,7 @@
 #include <span>
 #include <vector>
 
+#include "navcal/core/imu_synthesis.hpp"
 #include "navcal/core/turntable_analysis.hpp"
 #include "navcal/db/repositories.hpp"
 #include "navcal/server/jobs/job_request.hpp"
@@ -37,8 +38,18 @@ std::vector<db::ResultRow> bias_stability_results(std::span<const core::ImuSampl
 /// answers on the record's `operator` stream.
 std::vector<db::ResultRow> appearance_results(std::span<const db::SampleStore::Event> operator_events);
 
-/// Whether the request has an item measured on the rate table.
-bool has_table_item(const JobRequest& req);
+/// The simulator's IMU error model from table results (§7.2.5.1 a): the gyro
+/// and accelerometer scale-factor errors, biases and misalignments, and the
+/// gyro white noise from the bias stability's angle random walk. Terms without
+/// a result are zero.
+core::ImuErrorModel simulator_imu_model(std::span<const db::ResultRow> rows);
+
+/// The results of the simulator items from the stored `terminal.nav` and
+/// `simulator.truth` streams, by the entry points of `navcal analyze nav` and
+/// `navcal analyze outage` (core::compare_run, precision_across_runs,
+/// outage_hold): per run and across runs, and the hold errors after the cut.
+std::vector<db::ResultRow> simulator_results(const std::shared_ptr<db::Database>& db, std::int64_t job_id,
+                                             const JobRequest& req, const Station& station);
 
 /// Every result of job `job_id` from its stored record: the record's turntable
 /// rows (record_export.hpp's turntable_rows) through core::analyze_turntable.

@@ -84,8 +84,51 @@ struct BiasStabilityParams {
   nlohmann::json to_json() const;
 };
 
+/// A run on the GNSS/INS simulator (velocity §7.2.7; position §7.2.5.1 and
+/// attitude §7.2.6, which share their runs when both are in a job): `runs`
+/// repeated runs, each recorded for `record_s` after waiting `wait_s` from the
+/// start of the scenario (the terminal aligns and fixes meanwhile).
+struct NavRunParams {
+  int runs = 3;
+  double wait_s = 180;          ///< §7.2.5.1 f, §7.2.7: 3 min after lock
+  double record_s = 3600;       ///< position/attitude 1 h; velocity 15 min
+  double output_rate_hz = 10;   ///< the terminal's $GPFPD rate (1…200 Hz)
+  nlohmann::json to_json() const;
+};
+
+/// Hold after a GNSS outage (§7.2.8): `aided_s` of joint simulation, then,
+/// once the terminal reports an aided solution, every signal is cut for the
+/// rest of the run; the errors at each of `after_s` after the cut.
+struct OutageHoldParams {
+  double aided_s = 900;                        ///< 15 min of joint simulation
+  std::vector<double> after_s{60, 600, 3600};  ///< hold times after the cut
+  double output_rate_hz = 10;                  ///< §7.2.8: 10 Hz
+  nlohmann::json to_json() const;
+};
+
+/// Settings every simulator item of a job shares.
+struct SimulatorParams {
+  std::string grade = "dgnss";      ///< the GNSS solution the signal supports: "dgnss" or "rtk" (§5.6)
+  double speed_mps = 10;            ///< cruise speed of navcal's default dynamic scenario
+  /// A job whose table results feed the simulator's IMU error model (§7.2.5.1 a);
+  /// 0: this job's own table items (they run first).
+  std::int64_t imu_from_job = 0;
+  nlohmann::json to_json() const;
+};
+
+/// The kind of calibration (§7.1 table): which items it has.
+enum class CalibrationKind { First, Subsequent, InUse };
+/// "first", "subsequent", "in_use".
+std::string_view to_string(CalibrationKind k);
+/// The items of a kind, in the specification's order: a first calibration has
+/// every item (with accel and bias_stability), a subsequent or in-use one the
+/// checklist and the simulator items.
+const std::vector<Item>& items_of(CalibrationKind k);
+
 struct JobRequest {
   std::string station;
+  /// The kind of calibration; absent for a job of single items.
+  std::optional<CalibrationKind> kind;
   std::vector<Item> items;
   /// 0…9, higher first; equal priorities run first come first served.
   int priority = 0;
@@ -94,12 +137,28 @@ struct JobRequest {
   BiasParams bias;
   AccelParams accel;
   BiasStabilityParams bias_stability;
+  NavRunParams velocity{3, 180, 900, 200};
+  NavRunParams position;
+  NavRunParams attitude;
+  OutageHoldParams outage_hold;
+  SimulatorParams simulator;
   nlohmann::json to_json() const;   ///< normalised, defaults filled
   /// What the request shortens or leaves out against the specification, in
   /// words, for the job and its certificate (empty when it follows it).
   std::vector<std::string> deviations() const;
   bool has(Item item) const;
 };
+
+/// Whether the item runs on the simulator (velocity, position, attitude, outage_hold).
+bool is_simulator_item(Item item);
+/// Whether the request has an item measured on the rate table.
+bool has_table_item(const JobRequest& req);
+/// Attitude has no runs of its own when the job measures position too: its
+/// runs (position's parameters) give both.
+bool attitude_shares_position_runs(const JobRequest& req);
+/// The items in the order a station runs them: the checklist, the table items
+/// (their results feed the simulator's IMU model), then the simulator items.
+std::vector<Item> run_order(const JobRequest& req);
 
 /// Limits the request is checked against (from the station).
 struct RequestLimits {

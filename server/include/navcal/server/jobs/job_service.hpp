@@ -43,8 +43,11 @@ class JobService {
   /// GET /api/v1/jobs/{id}/streams → {"streams": [{"name","count","sha256"}]}; 404 ApiError.
   nlohmann::json streams(std::int64_t id) const;
   /// GET /api/v1/jobs/{id}/streams/{name}.csv: `terminal.imu` in the layout of
-  /// `navcal analyze imu` (the rows inside steps), within [from_ns, to_ns] of
-  /// device time; 404 ApiError for a stream the job does not have.
+  /// `navcal analyze imu` (the rows inside steps); `terminal.nav` and
+  /// `simulator.truth` in the navcal CSV columns `navcal analyze nav|outage`
+  /// read; `operator` and `environment` as `t_ns,event` (the event's JSON);
+  /// within [from_ns, to_ns] of time tags; 404 ApiError for a stream the job
+  /// does not have.
   std::string stream_csv(std::int64_t id, const std::string& name, std::int64_t from_ns, std::int64_t to_ns) const;
   /// POST /api/v1/jobs/{id}/cancel → job JSON.
   nlohmann::json cancel(std::int64_t id, const std::string& user);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "navcal/core/record_compare.hpp"
 #include "navcal/core/scale_factor.hpp"
 #include "navcal/drivers/fixture.hpp"
 #include "navcal/drivers/nav_simulator.hpp"
@@ -30,7 +31,19 @@ struct Station {
   std::vector<DeviceInfo> devices;
 
   double latitude_rad = 0;   ///< the lab's latitude (earth rate on the vertical axis)
+  double longitude_rad = 0;  ///< where the default simulator scenario starts
   double height_m = 0;
+  /// The simulator's truth as a reference (1σ): the Type B inputs of the
+  /// navigation results. Defaults: position 0.01 m per axis (§6.3.2, the
+  /// pseudorange error), velocity 0.001 m/s, attitude 0.001°, time tags 1 µs.
+  core::NavReferenceUncertainty simulator_truth_uncertainty = [] {
+    core::NavReferenceUncertainty u;
+    u.position_enu_m = Eigen::Vector3d::Constant(0.01);
+    u.velocity_enu_mps = Eigen::Vector3d::Constant(0.001);
+    u.attitude_rad = Eigen::Vector3d::Constant(0.001 * 3.14159265358979323846 / 180.0);
+    u.time_tag_s = 1e-6;
+    return u;
+  }();
   /// The turntable standard's rate accuracy (its certificate), for Type B terms.
   core::TurntableRateAccuracy rate_accuracy = core::TurntableRateAccuracy::specification_default();
   /// Inner-axis rate limit [rad/s], checked at job creation (§6.3.1: 400 °/s).
