@@ -1,4 +1,4 @@
-add_executable(navcal_system_tests test_serve_scale_factor.cpp)
+add_executable(navcal_system_tests test_serve_scale_factor.cpp test_serve_calibration.cpp)
 target_link_libraries(navcal_system_tests PRIVATE GTest::gtest_main Boost::headers nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(navcal_system_tests PRIVATE NAVCAL_BIN="$<TARGET_FILE:navcal>")
 add_dependencies(navcal_system_tests navcal)
