@@ -41,6 +41,7 @@ tags:
   - name: auth
   - name: stations
   - name: jobs
+  - name: registers
   - name: events
 
 paths:
@@ -165,6 +166,267 @@ paths:
             application/json:
               schema: {$ref: '#/components/schemas/Station'}
         '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+  /customers:
+    get:
+      tags: [registers]
+      operationId: listCustomers
+      summary: Customers, newest first, with cursor pagination.
+      parameters:
+        - name: limit
+          in: query
+          schema: {type: integer, minimum: 1, maximum: 500, default: 50}
+        - name: cursor
+          in: query
+          schema: {type: string}
+      responses:
+        '200':
+          description: One page.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [customers, next_cursor]
+                properties:
+                  customers:
+                    type: array
+                    items: {$ref: '#/components/schemas/Customer'}
+                  next_cursor: {type: [string, 'null']}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+    post:
+      tags: [registers]
+      operationId: createCustomer
+      summary: Register one (operator or above). A customer (the owner of terminals).
+      parameters:
+        - $ref: '#/components/parameters/CsrfToken'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/CustomerCreate'}
+      responses:
+        '201':
+          description: Registered; `Location` names it.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Customer'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+
+  /customers/{id}:
+    get:
+      tags: [registers]
+      operationId: getCustomer
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The entry.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Customer'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+    patch:
+      tags: [registers]
+      operationId: updateCustomer
+      summary: Update the fields that may change (operator or above); audited.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+        - $ref: '#/components/parameters/CsrfToken'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/CustomerUpdate'}
+      responses:
+        '200':
+          description: The updated entry.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Customer'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+  /terminals:
+    get:
+      tags: [registers]
+      operationId: listTerminals
+      summary: Terminals, newest first, with cursor pagination.
+      parameters:
+        - name: limit
+          in: query
+          schema: {type: integer, minimum: 1, maximum: 500, default: 50}
+        - name: cursor
+          in: query
+          schema: {type: string}
+      responses:
+        '200':
+          description: One page.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [terminals, next_cursor]
+                properties:
+                  terminals:
+                    type: array
+                    items: {$ref: '#/components/schemas/Terminal'}
+                  next_cursor: {type: [string, 'null']}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+    post:
+      tags: [registers]
+      operationId: createTerminal
+      summary: Register one (operator or above). A customer's terminal with its specification limits.
+      parameters:
+        - $ref: '#/components/parameters/CsrfToken'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/TerminalCreate'}
+      responses:
+        '201':
+          description: Registered; `Location` names it.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Terminal'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+
+  /terminals/{id}:
+    get:
+      tags: [registers]
+      operationId: getTerminal
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The entry.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Terminal'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+    patch:
+      tags: [registers]
+      operationId: updateTerminal
+      summary: Update the fields that may change (operator or above); audited.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+        - $ref: '#/components/parameters/CsrfToken'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/TerminalUpdate'}
+      responses:
+        '200':
+          description: The updated entry.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Terminal'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+  /standards:
+    get:
+      tags: [registers]
+      operationId: listStandards
+      summary: Standards, newest first, with cursor pagination.
+      parameters:
+        - name: limit
+          in: query
+          schema: {type: integer, minimum: 1, maximum: 500, default: 50}
+        - name: cursor
+          in: query
+          schema: {type: string}
+      responses:
+        '200':
+          description: One page.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [standards, next_cursor]
+                properties:
+                  standards:
+                    type: array
+                    items: {$ref: '#/components/schemas/Standard'}
+                  next_cursor: {type: [string, 'null']}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+    post:
+      tags: [registers]
+      operationId: createStandard
+      summary: Register one (admin or above). A measurement standard of a station; a station starts no job while one of its standards is past due.
+      parameters:
+        - $ref: '#/components/parameters/CsrfToken'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/StandardCreate'}
+      responses:
+        '201':
+          description: Registered; `Location` names it.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Standard'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+
+  /standards/{id}:
+    get:
+      tags: [registers]
+      operationId: getStandard
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      responses:
+        '200':
+          description: The entry.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Standard'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+    patch:
+      tags: [registers]
+      operationId: updateStandard
+      summary: Update the fields that may change (admin or above); audited.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+        - $ref: '#/components/parameters/CsrfToken'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/StandardUpdate'}
+      responses:
+        '200':
+          description: The updated entry.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Standard'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
 
   /jobs:
@@ -651,6 +913,8 @@ components:
       additionalProperties: false
       properties:
         station: {type: string, description: Station id (see GET /stations); 404 when unknown.}
+        customer: {type: integer, format: int64, minimum: 1, description: A registered customer (400 when not); taken from the terminal when only that is given.}
+        terminal: {type: integer, format: int64, minimum: 1, description: The registered terminal under test; its limits give the results' conformity.}
         kind:
           type: string
           enum: [first, subsequent, in_use]
@@ -774,7 +1038,9 @@ components:
         station: {type: string}
         state: {$ref: '#/components/schemas/JobState'}
         progress: {type: number, minimum: 0, maximum: 1}
-        message: {type: string, description: What the job is doing now, or why it failed.}
+        message: {type: string, description: 'What the job is doing now, why it waits (a standard past due), or why it failed.'}
+        customer: {type: [integer, 'null'], format: int64}
+        terminal: {type: [integer, 'null'], format: int64}
         kind: {type: [string, 'null'], enum: [first, subsequent, in_use, null], description: The kind of calibration; null for a job of single items.}
         items:
           type: array
@@ -851,6 +1117,9 @@ components:
         k: {type: [number, 'null'], description: Coverage factor.}
         run: {type: integer, minimum: 1, description: The run of a per-run result (absent otherwise).}
         after_s: {type: number, description: The hold time after the GNSS cut (outage_hold only).}
+        limit: {type: number, description: The job's terminal's limit for this item and quantity, where it sets one.}
+        conforms: {type: [boolean, 'null'], description: With `limit`; null when the interval value ± U straddles it.}
+        decision_rule: {type: string}
 
     Device:
       type: object
@@ -923,6 +1192,99 @@ components:
           station.updated: '#/components/schemas/StationUpdatedMessage'
           sample: '#/components/schemas/SampleMessage'
           prompt: '#/components/schemas/PromptMessage'
+
+    Customer:
+      type: object
+      required: [id, name, address]
+      properties:
+        id: {type: integer, format: int64}
+        name: {type: string}
+        address: {type: string}
+        created_by: {type: string}
+        created_at: {type: [string, 'null'], format: date-time}
+        updated_at: {type: [string, 'null'], format: date-time}
+    CustomerCreate:
+      type: object
+      additionalProperties: false
+      required: [name, address]
+      properties:
+        name: {type: string, minLength: 1, maxLength: 200}
+        address: {type: string, minLength: 1, maxLength: 1000}
+    CustomerUpdate:
+      type: object
+      additionalProperties: false
+      properties:
+        name: {type: string, minLength: 1, maxLength: 200}
+        address: {type: string, minLength: 1, maxLength: 1000}
+    TerminalLimits:
+      type: object
+      description: >-
+        The terminal's own specification: `{"<item>.<quantity>": limit}` in the
+        quantity's unit, e.g. `{"position.deviation_m": 0.5, "bias.bias_dph": 1}`.
+        A result of that item and quantity (any axis) then states `limit`,
+        `conforms` and the `decision_rule` (ILAC-G8 guarded acceptance, w = U).
+      additionalProperties: {type: number, exclusiveMinimum: 0}
+    Terminal:
+      type: object
+      required: [id, customer, maker, model, serial, limits]
+      properties:
+        id: {type: integer, format: int64}
+        customer: {type: integer, format: int64}
+        maker: {type: string}
+        model: {type: string}
+        serial: {type: string}
+        limits: {$ref: '#/components/schemas/TerminalLimits'}
+        created_by: {type: string}
+        created_at: {type: [string, 'null'], format: date-time}
+        updated_at: {type: [string, 'null'], format: date-time}
+    TerminalCreate:
+      type: object
+      additionalProperties: false
+      required: [customer, maker, model, serial]
+      properties:
+        customer: {type: integer, format: int64, minimum: 1}
+        maker: {type: string, minLength: 1, maxLength: 200}
+        model: {type: string, minLength: 1, maxLength: 200}
+        serial: {type: string, minLength: 1, maxLength: 200, description: 'Maker, model and serial identify a terminal: registered once (409).'}
+        limits: {$ref: '#/components/schemas/TerminalLimits'}
+    TerminalUpdate:
+      type: object
+      additionalProperties: false
+      properties:
+        limits: {$ref: '#/components/schemas/TerminalLimits'}
+    Standard:
+      type: object
+      required: [id, name, identity, certificate, U, due, station]
+      properties:
+        id: {type: integer, format: int64}
+        name: {type: string}
+        identity: {type: string}
+        certificate: {type: string}
+        U: {type: string, description: The uncertainty as its certificate states it.}
+        due: {type: string, format: date, description: 'Valid through this day; from the next the station holds its queue.'}
+        station: {type: string}
+        overdue: {type: boolean, description: In a station's listing only.}
+        created_by: {type: string}
+        created_at: {type: [string, 'null'], format: date-time}
+        updated_at: {type: [string, 'null'], format: date-time}
+    StandardCreate:
+      type: object
+      additionalProperties: false
+      required: [name, identity, certificate, U, due, station]
+      properties:
+        name: {type: string, minLength: 1, maxLength: 200}
+        identity: {type: string, minLength: 1, maxLength: 200}
+        certificate: {type: string, minLength: 1, maxLength: 200}
+        U: {type: string, minLength: 1, maxLength: 200}
+        due: {type: string, format: date}
+        station: {type: string, description: A station id (see GET /stations).}
+    StandardUpdate:
+      type: object
+      additionalProperties: false
+      properties:
+        certificate: {type: string, minLength: 1, maxLength: 200}
+        U: {type: string, minLength: 1, maxLength: 200}
+        due: {type: string, format: date}
 
     Prompt:
       type: object

@@ -6,6 +6,7 @@ add_library(navcal_db
   src/samples.cpp
   src/results.cpp
   src/prompts.cpp
+  src/registers.cpp
   src/auth.cpp
   src/audit.cpp
 )

@@ -173,10 +173,49 @@ CREATE TRIGGER prompts_never_deleted BEFORE DELETE ON prompts
 BEGIN SELECT RAISE(ABORT, 'prompts: a prompt is never deleted'); END;
 )sql";
 
+// v4. The registers: customers, their terminals (with the terminal's
+// specification limits), and each station's standards with their due dates.
+constexpr std::string_view kV4 = R"sql(
+CREATE TABLE customers (
+  id            INTEGER PRIMARY KEY AUTOINCREMENT,
+  name          TEXT    NOT NULL CHECK (name <> ''),
+  address       TEXT    NOT NULL,
+  created_by    TEXT    NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  updated_at_ms INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE terminals (
+  id            INTEGER PRIMARY KEY AUTOINCREMENT,
+  customer_id   INTEGER NOT NULL REFERENCES customers (id),
+  maker         TEXT    NOT NULL CHECK (maker <> ''),
+  model         TEXT    NOT NULL CHECK (model <> ''),
+  serial        TEXT    NOT NULL CHECK (serial <> ''),
+  limits_json   TEXT    NOT NULL DEFAULT '{}',
+  created_by    TEXT    NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  updated_at_ms INTEGER NOT NULL DEFAULT 0,
+  UNIQUE (maker, model, serial)
+);
+CREATE TABLE standards (
+  id            INTEGER PRIMARY KEY AUTOINCREMENT,
+  name          TEXT    NOT NULL CHECK (name <> ''),
+  identity      TEXT    NOT NULL CHECK (identity <> ''),
+  certificate   TEXT    NOT NULL,
+  uncertainty   TEXT    NOT NULL,
+  due           TEXT    NOT NULL CHECK (due GLOB '[0-9][0-9][0-9][0-9]-[0-9][0-9]-[0-9][0-9]'),
+  station       TEXT    NOT NULL CHECK (station <> ''),
+  created_by    TEXT    NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  updated_at_ms INTEGER NOT NULL DEFAULT 0
+);
+CREATE INDEX standards_station ON standards (station, id);
+)sql";
+
 constexpr std::array kMigrations = {
     Migration{1, "jobs, steps, IMU record store, results, users/tokens/sessions, settings, audit log", kV1},
     Migration{2, "job priority, the per-station queue index, job revision", kV2},
     Migration{3, "navigation and event streams, result run and hold time, operator prompts", kV3},
+    Migration{4, "registers: customers, terminals, standards", kV4},
 };
 
 }  // namespace

@@ -8,6 +8,9 @@ class DatabaseTest : public DbTest {
  protected:
   /// Takes the file back to schema v2 as that release wrote it.
   void take_back_to_v2() {
+    db->exec("DROP TABLE standards");
+    db->exec("DROP TABLE terminals");
+    db->exec("DROP TABLE customers");
     db->exec("DROP TABLE prompts");
     db->exec("ALTER TABLE results DROP COLUMN run");
     db->exec("ALTER TABLE results DROP COLUMN after_s");
@@ -27,9 +30,9 @@ TEST_F(DatabaseTest, FileDatabaseRunsInWalModeWithSynchronousFull) {
 
 TEST_F(DatabaseTest, NewFileIsAtTheLatestSchemaVersion) {
   EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
-  EXPECT_EQ(db->schema_version(), 3);
+  EXPECT_EQ(db->schema_version(), 4);
   for (const char* table : {"jobs", "job_steps", "imu_blocks", "results", "users", "tokens", "sessions", "settings",
-                            "audit_log", "schema_migrations", "prompts"}) {
+                            "audit_log", "schema_migrations", "prompts", "customers", "terminals", "standards"}) {
     auto st = db->prepare("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = ?");
     st.bind(1, table);
     ASSERT_TRUE(st.step());
@@ -96,7 +99,7 @@ TEST_F(DatabaseTest, VersionTwoFileIsMigratedKeepingItsResults) {
   EXPECT_EQ(rows[0].run, 0);
   EXPECT_TRUE(std::isnan(rows[0].after_s));
   PromptRepository prompts(db);
-  prompts.ask({job, "appearance.case", "Case intact?", R"(["pass","fail"])"});
+  prompts.ask(prompt_row(job, "appearance.case", "Case intact?"));
   EXPECT_TRUE(prompts.answer(job, "appearance.case", "pass", "", "alice"));
 }
 

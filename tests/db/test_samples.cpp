@@ -286,9 +286,9 @@ TEST_F(SamplesTest, EventsRoundTripAndTheRecordHashCoversEveryStream) {
 
 TEST_F(SamplesTest, PromptsAreAskedOnceAndAnsweredOnce) {
   PromptRepository prompts(db);
-  prompts.ask({job, "appearance.case", "Case intact?", R"(["pass","fail"])"});
-  prompts.ask({job, "appearance.case", "asked again on resume", R"(["pass","fail"])"});
-  prompts.ask({job, "appearance.label", "Label legible?", R"(["pass","fail"])"});
+  prompts.ask(prompt_row(job, "appearance.case", "Case intact?"));
+  prompts.ask(prompt_row(job, "appearance.case", "asked again on resume"));
+  prompts.ask(prompt_row(job, "appearance.label", "Label legible?"));
   auto all = prompts.for_job(job);
   ASSERT_EQ(all.size(), 2u);
   EXPECT_EQ(all[0].text, "Case intact?") << "a second ask keeps the first";

@@ -108,4 +108,14 @@ inline std::string hex(const unsigned char* p, std::size_t n) {
   return std::string(buf.data());
 }
 
+/// An unanswered pass/fail prompt of a job.
+inline PromptRow prompt_row(std::int64_t job, const std::string& id, const std::string& text) {
+  PromptRow p;
+  p.job_id = job;
+  p.id = id;
+  p.text = text;
+  p.choices_json = R"(["pass","fail"])";
+  return p;
+}
+
 }  // namespace navcal::db::test

@@ -142,7 +142,8 @@ TEST_F(RoutesTest, EveryOtherRouteNeedsCredentials) {
       {"GET", "/api/v1/stations"},     {"GET", "/api/v1/stations/virtual-1"}, {"GET", "/api/v1/jobs"},
       {"GET", "/api/v1/jobs?limit=5"}, {"POST", "/api/v1/jobs"},            {"GET", "/api/v1/jobs/1"},
       {"HEAD", "/api/v1/jobs/1"},      {"GET", "/api/v1/jobs/1/results"},   {"POST", "/api/v1/jobs/1/cancel"},
-      {"GET", "/api/v1/ws"},
+      {"GET", "/api/v1/ws"},           {"GET", "/api/v1/customers"},        {"POST", "/api/v1/standards"},
+      {"PATCH", "/api/v1/terminals/1"},
   };
   const auto jobs_before = job_count();
   for (const auto& [method, target] : routes) {
@@ -499,6 +500,37 @@ TEST_F(RoutesTest, PromptsAreListedAndAnsweredOnce) {
   EXPECT_EQ(body_of(r)["answered_by"], "lims");
   expect_problem(post(R"({"answer": "pass"})"), 409);
   EXPECT_EQ(call(request("POST", base + "/cancel", bearer())).status, 200);
+}
+
+// The registers over HTTP: operators keep customers and terminals, admins the
+// standards; PATCH changes only what may change.
+TEST_F(RoutesTest, RegistersOverHttpWithTheirRoles) {
+  auto send = [&](const char* method, const std::string& target, const std::string& body, const std::string& token) {
+    return call(request(method, target, {{"Authorization", "Bearer " + token}, {"Content-Type", "application/json"}}, body));
+  };
+  auto r = send("POST", "/api/v1/customers", R"({"name": "Harbour Survey", "address": "1 Quay Road"})", *token_);
+  ASSERT_EQ(r.status, 201) << r.body;
+  const std::int64_t customer = body_of(r)["id"];
+  EXPECT_EQ(header_or_empty(r, "Location"), "/api/v1/customers/" + std::to_string(customer));
+  r = send("POST", "/api/v1/terminals",
+           R"({"customer": )" + std::to_string(customer) + R"(, "maker": "Acme", "model": "N9", "serial": "R-1"})", *token_);
+  ASSERT_EQ(r.status, 201) << r.body;
+  const std::string terminal = "/api/v1/terminals/" + std::to_string(body_of(r)["id"].get<std::int64_t>());
+  r = send("PATCH", terminal, R"({"limits": {"velocity.deviation_mps": 0.1}})", *token_);
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(body_of(r)["limits"]["velocity.deviation_mps"], 0.1);
+  expect_problem(send("PATCH", terminal, R"({"model": "N10"})", *token_), 400, "/model");
+  const std::string standard = R"({"name": "simulator", "identity": "GSIM no. 2", "certificate": "C-1", "U": "0.01 m",
+                                   "due": "2099-01-31", "station": "virtual-1"})";
+  expect_problem(send("POST", "/api/v1/standards", standard, *token_), 403);
+  r = send("POST", "/api/v1/standards", standard, *other_token_);
+  ASSERT_EQ(r.status, 201) << r.body;
+  r = get("/api/v1/customers?limit=1", bearer());
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(body_of(r)["customers"].size(), 1u);
+  expect_problem(get("/api/v1/customers?limit=0", bearer()), 400, "limit");
+  expect_problem(get("/api/v1/standards/123456", bearer()), 404);
+  expect_problem(call(request("DELETE", terminal, bearer())), 405);
 }
 
 // Guards Idempotency-Key: a retried POST replays the first response and creates nothing.

@@ -1,5 +1,7 @@
 #include "navcal/server/routes.hpp"
 
+#include "navcal/server/jobs/registers.hpp"
+
 #include <sodium.h>
 #include <spdlog/spdlog.h>
 
@@ -379,7 +381,8 @@ std::variant<Principal, HttpResponse> Router::authorize_websocket(const HttpRequ
 struct Router::Route {
   enum Id {
     none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_record, job_cancel,
-    job_steps, job_streams, job_stream_csv, job_resume, job_close, job_prompts, job_prompt, ws
+    job_steps, job_streams, job_stream_csv, job_resume, job_close, job_prompts, job_prompt, register_list,
+    register_entry, ws
   } id = none;
   std::string allow;  ///< the Allow header: methods this path accepts
   std::string param;  ///< the path parameter (raw)
@@ -424,6 +427,9 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     rt = {Route::job_prompts, "GET, HEAD", std::string(seg[1])};
   else if (n == 4 && is(0, "jobs") && param_ok && is(2, "prompts") && !seg[3].empty())
     rt = {Route::job_prompt, "POST", std::string(seg[1])};
+  else if (n == 1 && jobs::is_register(std::string(seg[0]))) rt = {Route::register_list, "GET, HEAD, POST", ""};
+  else if (n == 2 && jobs::is_register(std::string(seg[0])) && param_ok)
+    rt = {Route::register_entry, "GET, HEAD, PATCH", std::string(seg[1])};
   else if (n == 1 && is(0, "ws")) rt = {Route::ws, "GET", ""};
 
   if (rt.id == Route::none)
@@ -609,6 +615,43 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
       }
       // The job service audits the cancel, once.
       return json_response(200, jobs_.cancel(job_id, who.name));
+    }
+    case Route::register_list:
+    case Route::register_entry: {
+      const std::string reg(seg[0]);
+      auto& registers = jobs_.registers();
+      if (method != "GET") {
+        // Standards belong to the lab's quality system: admins keep them.
+        const std::string need = reg == "standards" ? "admin" : "operator";
+        if (!Auth::role_at_least(who.role, need))
+          return problem(403, "Forbidden", "changing " + reg + " needs the role " + need + " or above; '" + who.name + "' is " + who.role,
+                         "", path);
+      }
+      if (rt.id == Route::register_list) {
+        if (method == "POST") {
+          auto body = parse_object_body(req);
+          if (auto* r = std::get_if<HttpResponse>(&body)) return std::move(*r);
+          const json created = registers.create(reg, std::get<json>(body), who.name);
+          auto r = json_response(201, created);
+          r.set_header("Location", std::string(kApiPrefix) + "/" + reg + "/" + std::to_string(created["id"].get<std::int64_t>()));
+          return r;
+        }
+        int limit = kDefaultJobPage;
+        if (const auto l = query_param(query, "limit")) {
+          const auto [end, ec] = std::from_chars(l->data(), l->data() + l->size(), limit);
+          if (l->empty() || ec != std::errc{} || end != l->data() + l->size() || limit < 1 || limit > kMaxJobPage)
+            return problem(400, "Bad Request", "query parameter 'limit' must be an integer 1…" + std::to_string(kMaxJobPage), "limit", path);
+        }
+        return json_response(200, registers.list(reg, limit, query_param(query, "cursor").value_or("")));
+      }
+      auto id = id_of(rt.param);
+      if (auto* r = std::get_if<HttpResponse>(&id)) return std::move(*r);
+      if (method == "PATCH") {
+        auto body = parse_object_body(req);
+        if (auto* r = std::get_if<HttpResponse>(&body)) return std::move(*r);
+        return json_response(200, registers.update(reg, std::get<std::int64_t>(id), std::get<json>(body), who.name));
+      }
+      return json_response(200, registers.get(reg, std::get<std::int64_t>(id)));
     }
     case Route::ws: {
       auto r = problem(426, "Upgrade Required",

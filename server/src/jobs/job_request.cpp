@@ -252,12 +252,14 @@ json JobRequest::to_json() const {
   for (auto i : items) ids.push_back(std::string(to_string(i)));
   json out = {{"station", station}, {"items", ids}, {"params", params}, {"priority", priority}, {"deviations", deviations()}};
   if (kind) out["kind"] = std::string(to_string(*kind));
+  if (customer > 0) out["customer"] = customer;
+  if (terminal > 0) out["terminal"] = terminal;
   return out;
 }
 
 JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
   if (!body.is_object()) bad("", "the request body must be a JSON object");
-  reject_unknown_keys(body, "", {"station", "kind", "items", "params", "priority"});
+  reject_unknown_keys(body, "", {"station", "kind", "customer", "terminal", "items", "params", "priority"});
   JobRequest r;
 
   if (!body.contains("station")) bad("/station", "missing: the id of the station to run on (see GET /api/v1/stations)");
@@ -294,6 +296,14 @@ JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
                    item_list(of) + ")");
     }
     r.items.push_back(*item);
+  }
+
+  for (const auto& [key, target] : {std::pair{"customer", &r.customer}, std::pair{"terminal", &r.terminal}}) {
+    if (!body.contains(key)) continue;
+    const json& v = body[key];
+    if (!v.is_number_integer() || v.get<std::int64_t>() < 1)
+      bad(std::string("/") + key, std::string("must be the id of a registered ") + key + " (POST /api/v1/" + key + "s), got " + v.dump());
+    *target = v.get<std::int64_t>();
   }
 
   if (body.contains("priority")) {

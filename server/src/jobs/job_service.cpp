@@ -23,6 +23,7 @@
 #include "navcal/server/jobs/job_state.hpp"
 #include "navcal/server/jobs/procedure.hpp"
 #include "navcal/server/jobs/record_export.hpp"
+#include "navcal/server/jobs/registers.hpp"
 #include "navcal/server/jobs/simulator_procedures.hpp"
 #include "navcal/server/jobs/station.hpp"
 #include "navcal/server/jobs/table_procedures.hpp"
@@ -56,6 +57,8 @@ json job_json(const db::JobRow& j) {
           {"progress", j.progress},
           {"message", j.message},
           {"kind", req.value("kind", json(nullptr))},
+          {"customer", req.value("customer", json(nullptr))},
+          {"terminal", req.value("terminal", json(nullptr))},
           {"items", req.value("items", json::array())},
           {"params", req.value("params", json::object())},
           {"created_by", j.created_by},
@@ -106,6 +109,7 @@ struct JobService::Impl {
   db::ResultRepository results;
   db::AuditLog audit;
   db::PromptRepository prompts;
+  Registers registers;
 
   mutable std::mutex m;
   std::condition_variable cv;
@@ -114,7 +118,13 @@ struct JobService::Impl {
   std::atomic<bool> stopping{false};
 
   Impl(std::shared_ptr<db::Database> d, EventBus& e)
-      : db(d), events(e), jobs(d), steps(d), samples(d), results(d), audit(d), prompts(d) {}
+      : db(d), events(e), jobs(d), steps(d), samples(d), results(d), audit(d), prompts(d),
+        registers(
+            d, [this](const std::string& a, const std::string& act, const std::string& det) { record(a, act, det); },
+            [this](const std::string& id) {
+              std::lock_guard lk(m);
+              return stations.count(id) > 0;
+            }) {}
 
   /// Each action is audited once, here. The action has happened by now: a failed
   /// audit write must not fail the request (a client would retry and create the
@@ -163,6 +173,16 @@ struct JobService::Impl {
                 {"latitude_deg", core::rad_to_deg(s.latitude_rad)},
                 {"height_m", s.height_m},
                 {"devices", devices}};
+    const std::string today = utc_date_today();
+    try {
+      out["standards"] = registers.standards_of(s.id, today);
+      json blocked = json::array();
+      for (const auto& o : registers.overdue(s.id, today)) blocked.push_back(o.name + " " + o.identity + " (due " + o.due + ")");
+      out["blocked_by"] = blocked;
+      if (!blocked.empty()) out["state"] = "blocked";
+    } catch (const std::exception& e) {
+      spdlog::error("station {}: cannot read its standards: {}", s.id, e.what());
+    }
     if (!s.validation_truth_json.empty()) {
       json truth = json::parse(s.validation_truth_json, nullptr, false);
       if (!truth.is_discarded()) out["validation_truth"] = truth;
@@ -183,6 +203,20 @@ struct JobService::Impl {
     while (!stopping) {
       std::optional<db::JobRow> job;
       try {
+        // A station whose standards are past due starts nothing; its next job says why.
+        const auto overdue = registers.overdue(rt.station->id, utc_date_today());
+        if (!overdue.empty()) {
+          std::string why = "waiting: station " + rt.station->id + " has standards past due:";
+          for (const auto& o : overdue) why += " " + o.name + " " + o.identity + " (certificate " + o.certificate + ", due " + o.due + ");";
+          why.back() = '.';
+          if (auto next = jobs.next_queued(rt.station->id); next && next->message != why) {
+            jobs.set_progress(next->id, 0.0, why);
+            publish_job(next->id);
+          }
+          std::unique_lock lk(m);
+          cv.wait_for(lk, std::chrono::milliseconds(500), [&] { return stopping.load(); });
+          continue;
+        }
         // Taken and marked running in one statement: a cancel either beat it or finds it running.
         job = jobs.claim_next(rt.station->id, "connecting to the station's devices");
       } catch (const std::exception& e) {
@@ -264,7 +298,12 @@ struct JobService::Impl {
       samples.append_events(job.id, stream, std::span(&ev, 1));
     };
     auto ask = [&](const Prompt& p) -> PromptAnswer {
-      prompts.ask({job.id, p.id, p.text, json(p.choices).dump()});
+      db::PromptRow asked;
+      asked.job_id = job.id;
+      asked.id = p.id;
+      asked.text = p.text;
+      asked.choices_json = json(p.choices).dump();
+      prompts.ask(asked);
       if (auto row = prompts.get(job.id, p.id); row && row->answered) return {row->answer, row->remark, row->answered_by};
       record_event("operator", {{"kind", "prompt"}, {"id", p.id}, {"text", p.text}, {"choices", p.choices}});
       if (!jobs.transition(job.id, current, "awaiting_operator", "waiting for the operator: " + p.text))
@@ -448,6 +487,19 @@ nlohmann::json JobService::create(const nlohmann::json& body, const std::string&
     if (it->second->station->inner_rate_limit_radps > 0) limit_dps = core::radps_to_dps(it->second->station->inner_rate_limit_radps);
   }
   const JobRequest req = parse_job_request(body, {limit_dps});
+  JobRequest checked = req;
+  if (req.terminal > 0) {
+    const auto t = impl_->registers.terminal(req.terminal);
+    if (!t) throw ApiError(400, "Invalid job request", "no terminal " + std::to_string(req.terminal) + " is registered", "/terminal");
+    if (req.customer > 0 && req.customer != t->customer_id)
+      throw ApiError(400, "Invalid job request",
+                     "terminal " + std::to_string(req.terminal) + " belongs to customer " + std::to_string(t->customer_id) +
+                         ", not " + std::to_string(req.customer),
+                     "/terminal");
+    checked.customer = t->customer_id;
+  }
+  if (checked.customer > 0 && !impl_->registers.customer(checked.customer))
+    throw ApiError(400, "Invalid job request", "no customer " + std::to_string(checked.customer) + " is registered", "/customer");
   if (req.simulator.imu_from_job > 0) {
     const auto from = impl_->jobs.get(req.simulator.imu_from_job);
     if (!from || impl_->results.for_job(req.simulator.imu_from_job).empty())
@@ -456,8 +508,8 @@ nlohmann::json JobService::create(const nlohmann::json& body, const std::string&
                          (from ? " has no results" : " does not exist") + ": the simulator's IMU takes a job's table results",
                      "/params/simulator/imu_from_job");
   }
-  const auto id = impl_->jobs.create(req.station, req.to_json().dump(), user, req.priority);
-  impl_->record(user, "job.create", "job " + std::to_string(id) + " on " + req.station + ": " + req.to_json().dump());
+  const auto id = impl_->jobs.create(checked.station, checked.to_json().dump(), user, checked.priority);
+  impl_->record(user, "job.create", "job " + std::to_string(id) + " on " + checked.station + ": " + checked.to_json().dump());
   impl_->cv.notify_all();
   impl_->publish_job(id);
   return get(id);
@@ -492,7 +544,31 @@ nlohmann::json JobService::results(std::int64_t id) const {
   auto j = impl_->jobs.get(id);
   if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
   json out = {{"job_id", id}, {"state", j->state}, {"results", json::array()}};
-  for (const auto& r : impl_->results.for_job(id)) out["results"].push_back(result_json(r));
+  // The terminal's registered specification, where the job names one.
+  json limits = json::object();
+  const json req = json::parse(j->request_json, nullptr, false);
+  if (!req.is_discarded() && req.contains("terminal"))
+    if (const auto t = impl_->registers.terminal(req["terminal"].get<std::int64_t>()))
+      limits = json::parse(t->limits_json, nullptr, false);
+  for (const auto& r : impl_->results.for_job(id)) {
+    json row = result_json(r);
+    const std::string key = r.item + "." + r.quantity;
+    if (limits.is_object() && limits.contains(key) && limits[key].is_number()) {
+      const double limit = limits[key].get<double>(), v = std::abs(r.value);
+      row["limit"] = limit;
+      if (std::isfinite(r.U)) {
+        // ILAC-G8:2019 simple acceptance with a guard band of U: a decision
+        // only where the interval value ± U lies wholly on one side of the limit.
+        row["conforms"] = v + r.U <= limit ? json(true) : v - r.U > limit ? json(false) : json(nullptr);
+        row["decision_rule"] = "ILAC-G8 guarded acceptance, w = U: conforms when |value| + U <= limit, does not when "
+                               "|value| - U > limit, undecided (null) between";
+      } else {
+        row["conforms"] = v <= limit;
+        row["decision_rule"] = "simple acceptance on |value| (no uncertainty stated for this result)";
+      }
+    }
+    out["results"].push_back(row);
+  }
   return out;
 }
 
@@ -661,6 +737,8 @@ nlohmann::json JobService::answer_prompt(std::int64_t id, const std::string& pro
   impl_->prompt_cv.notify_all();
   return prompt_json(*impl_->prompts.get(id, prompt_id));
 }
+
+Registers& JobService::registers() { return impl_->registers; }
 
 nlohmann::json JobService::stations() const {
   std::lock_guard lk(impl_->m);

@@ -194,6 +194,63 @@ class PromptRepository {
   std::shared_ptr<Database> db_;
 };
 
+// ---- registers: customers, their terminals, the stations' standards ----------------
+struct CustomerRow {
+  std::int64_t id = 0;
+  std::string name, address;
+  std::string created_by;
+  std::int64_t created_at_ms = 0, updated_at_ms = 0;
+};
+
+struct TerminalRow {
+  std::int64_t id = 0;
+  std::int64_t customer_id = 0;
+  std::string maker, model, serial;
+  std::string limits_json = "{}";  ///< the terminal's specification: {"<item>.<quantity>": limit}
+  std::string created_by;
+  std::int64_t created_at_ms = 0, updated_at_ms = 0;
+};
+
+/// A measurement standard of a station (turntable, simulator, power supply):
+/// its identity, its calibration certificate and when that is due again.
+struct StandardRow {
+  std::int64_t id = 0;
+  std::string name, identity, certificate;
+  std::string uncertainty;  ///< as its certificate states it, e.g. "5e-5 (k = 2)"
+  std::string due;          ///< YYYY-MM-DD: valid through that day
+  std::string station;
+  std::string created_by;
+  std::int64_t created_at_ms = 0, updated_at_ms = 0;
+};
+
+class RegisterRepository {
+ public:
+  explicit RegisterRepository(std::shared_ptr<Database> db) : db_(std::move(db)) {}
+  std::int64_t add_customer(const CustomerRow& c);
+  std::optional<CustomerRow> customer(std::int64_t id) const;
+  /// Newest first; `before_id` > 0 continues a page.
+  std::vector<CustomerRow> customers(int limit, std::int64_t before_id) const;
+  void update_customer(const CustomerRow& c);
+
+  /// Throws DbError naming the terminal when maker, model and serial are registered already.
+  std::int64_t add_terminal(const TerminalRow& t);
+  std::optional<TerminalRow> terminal(std::int64_t id) const;
+  std::optional<TerminalRow> terminal_by_identity(const std::string& maker, const std::string& model,
+                                                  const std::string& serial) const;
+  std::vector<TerminalRow> terminals(int limit, std::int64_t before_id) const;
+  void update_terminal(const TerminalRow& t);
+
+  std::int64_t add_standard(const StandardRow& s);
+  std::optional<StandardRow> standard(std::int64_t id) const;
+  std::vector<StandardRow> standards(int limit, std::int64_t before_id) const;
+  /// The station's standards, by id.
+  std::vector<StandardRow> standards_of(const std::string& station) const;
+  void update_standard(const StandardRow& s);
+
+ private:
+  std::shared_ptr<Database> db_;
+};
+
 // ---- results ----------------------------------------------------------------------
 struct ResultRow {
   std::int64_t id = 0;

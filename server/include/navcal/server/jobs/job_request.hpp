@@ -2,6 +2,7 @@
 // Validation and normalisation of a job request (POST /api/v1/jobs). Pure: no
 // I/O, so every refusal is unit-testable. Defaults are filled in, so the stored
 // request says exactly what was run.
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -129,6 +130,10 @@ struct JobRequest {
   std::string station;
   /// The kind of calibration; absent for a job of single items.
   std::optional<CalibrationKind> kind;
+  /// The registered customer and terminal (ids; 0 when not given). Their
+  /// existence is checked by the caller.
+  std::int64_t customer = 0;
+  std::int64_t terminal = 0;
   std::vector<Item> items;
   /// 0…9, higher first; equal priorities run first come first served.
   int priority = 0;

@@ -14,6 +14,7 @@ namespace navcal::db { class Database; }
 namespace navcal::server::jobs {
 
 struct Station;  // defined in station.hpp
+class Registers;  // registers.hpp
 
 class JobService {
  public:
@@ -66,6 +67,8 @@ class JobService {
   /// 404 for an unknown job or prompt. Returns the prompt.
   nlohmann::json answer_prompt(std::int64_t id, const std::string& prompt_id, const std::string& answer,
                                const std::string& remark, const std::string& user);
+  /// Customers, terminals and standards (the routes call it directly).
+  Registers& registers();
   /// GET /api/v1/stations → {"stations": [{"id","name","state","current_job", "devices": [...]}, …]}.
   nlohmann::json stations() const;
   /// GET /api/v1/stations/{id}; 404 ApiError.
