@@ -12,12 +12,17 @@ namespace {
 
 bool is_role(const std::string& r) { return r == "operator" || r == "reviewer" || r == "admin"; }
 
+constexpr std::string_view kUserColumns = "id, username, password_hash, role, created_at_ms, revoked, revoked_at_ms";
+constexpr std::string_view kTokenColumns = "id, name, role, token_hash, created_at_ms, revoked, revoked_at_ms";
+
 UserRow read_user(const Statement& st) {
-  return UserRow{st.col_int(0), st.col_text(1), st.col_text(2), st.col_text(3)};
+  return UserRow{st.col_int(0), st.col_text(1), st.col_text(2), st.col_text(3),
+                 st.col_int(4), st.col_int(5) != 0, st.col_int(6)};
 }
 
 TokenRow read_token(const Statement& st) {
-  return TokenRow{st.col_int(0), st.col_text(1), st.col_text(2), st.col_text(3), st.col_int(4), st.col_int(5) != 0};
+  return TokenRow{st.col_int(0), st.col_text(1), st.col_text(2), st.col_text(3),
+                  st.col_int(4), st.col_int(5) != 0, st.col_int(6)};
 }
 
 constexpr std::string_view kServerSecretKey = "server_secret";
@@ -44,7 +49,7 @@ std::int64_t AuthRepository::add_user(const std::string& username, const std::st
 
 std::optional<UserRow> AuthRepository::user_by_name(const std::string& username) const {
   return detail::with_purpose("looking up user '" + username + "'", [&]() -> std::optional<UserRow> {
-    auto st = db_->prepare("SELECT id, username, password_hash, role FROM users WHERE username = ?");
+    auto st = db_->prepare(detail::select_from(kUserColumns, "users", "WHERE username = ?"));
     st.bind(1, username);
     if (!st.step()) return std::nullopt;
     return read_user(st);
@@ -53,7 +58,7 @@ std::optional<UserRow> AuthRepository::user_by_name(const std::string& username)
 
 std::optional<UserRow> AuthRepository::user_by_id(std::int64_t id) const {
   return detail::with_purpose("looking up user " + std::to_string(id), [&]() -> std::optional<UserRow> {
-    auto st = db_->prepare("SELECT id, username, password_hash, role FROM users WHERE id = ?");
+    auto st = db_->prepare(detail::select_from(kUserColumns, "users", "WHERE id = ?"));
     st.bind(1, id);
     if (!st.step()) return std::nullopt;
     return read_user(st);
@@ -65,6 +70,35 @@ std::int64_t AuthRepository::count_users() const {
     auto st = db_->prepare("SELECT COUNT(*) FROM users");
     st.step();
     return st.col_int(0);
+  });
+}
+
+std::vector<UserRow> AuthRepository::list_users(int limit, std::int64_t before_id) const {
+  return detail::with_purpose("listing users", [&] {
+    return detail::newest_first(*db_, kUserColumns, "users", limit, before_id, read_user);
+  });
+}
+
+AuthRepository::UserRevocation AuthRepository::revoke_user(std::int64_t id) {
+  return detail::with_purpose("revoking user " + std::to_string(id), [&] {
+    // One write transaction: two admins revoking each other at once cannot
+    // both pass the last-admin check.
+    Database::Transaction tx(*db_);
+    const auto user = user_by_id(id);
+    if (!user) return UserRevocation::not_found;
+    if (user->revoked) return UserRevocation::already_revoked;
+    if (user->role == "admin") {
+      auto st = db_->prepare("SELECT COUNT(*) FROM users WHERE role = 'admin' AND revoked = 0 AND id <> ?");
+      st.bind(1, id);
+      st.step();
+      if (st.col_int(0) == 0) return UserRevocation::last_admin;
+    }
+    auto upd = db_->prepare("UPDATE users SET revoked = 1, revoked_at_ms = ? WHERE id = ?");
+    upd.bind(1, detail::now_ms()).bind(2, id).run();
+    auto end_sessions = db_->prepare("DELETE FROM sessions WHERE user_id = ?");
+    end_sessions.bind(1, id).run();
+    tx.commit();
+    return UserRevocation::revoked;
   });
 }
 
@@ -90,17 +124,34 @@ std::int64_t AuthRepository::add_token(const std::string& name, const std::strin
 
 std::optional<TokenRow> AuthRepository::token_by_hash(const std::string& token_hash) const {
   return detail::with_purpose("looking up a token", [&]() -> std::optional<TokenRow> {
-    auto st = db_->prepare("SELECT id, name, role, token_hash, created_at_ms, revoked FROM tokens WHERE token_hash = ?");
+    auto st = db_->prepare(detail::select_from(kTokenColumns, "tokens", "WHERE token_hash = ?"));
     st.bind(1, token_hash);
     if (!st.step()) return std::nullopt;
     return read_token(st);
   });
 }
 
+std::optional<TokenRow> AuthRepository::token_by_id(std::int64_t id) const {
+  return detail::with_purpose("looking up token " + std::to_string(id), [&]() -> std::optional<TokenRow> {
+    auto st = db_->prepare(detail::select_from(kTokenColumns, "tokens", "WHERE id = ?"));
+    st.bind(1, id);
+    if (!st.step()) return std::nullopt;
+    return read_token(st);
+  });
+}
+
+std::vector<TokenRow> AuthRepository::list_tokens(int limit, std::int64_t before_id) const {
+  return detail::with_purpose("listing tokens", [&] {
+    return detail::newest_first(*db_, kTokenColumns, "tokens", limit, before_id, read_token);
+  });
+}
+
 void AuthRepository::revoke_token(std::int64_t id) {
   const bool found = detail::with_purpose("revoking token " + std::to_string(id), [&] {
-    auto st = db_->prepare("UPDATE tokens SET revoked = 1 WHERE id = ? RETURNING id");
-    st.bind(1, id);
+    auto st = db_->prepare(
+        "UPDATE tokens SET revoked_at_ms = CASE revoked WHEN 0 THEN ?2 ELSE revoked_at_ms END, revoked = 1 "
+        "WHERE id = ?1 RETURNING id");
+    st.bind(1, id).bind(2, detail::now_ms());
     bool any = false;
     while (st.step()) any = true;
     return any;

@@ -9,6 +9,7 @@
 #include <string>
 #include <string_view>
 #include <utility>
+#include <vector>
 
 #include "navcal/db/database.hpp"
 
@@ -33,6 +34,23 @@ auto with_purpose(std::string_view purpose, F&& f) -> decltype(std::forward<F>(f
 }
 
 std::string to_hex(std::span<const std::uint8_t> bytes);
+
+/// "SELECT <columns> FROM <table> <rest>".
+inline std::string select_from(std::string_view columns, std::string_view table, std::string_view rest) {
+  return "SELECT " + std::string(columns) + " FROM " + std::string(table) + " " + std::string(rest);
+}
+
+/// One page of a cursor listing: up to `limit` rows of `table`, highest id first,
+/// below `before_id` when it is > 0 (the cursor is the last id of the page before).
+template <class Read>
+auto newest_first(Database& db, std::string_view columns, std::string_view table, int limit, std::int64_t before_id,
+                  Read read) {
+  auto st = db.prepare(select_from(columns, table, "WHERE (?1 <= 0 OR id < ?1) ORDER BY id DESC LIMIT ?2"));
+  st.bind(1, before_id).bind(2, limit);
+  std::vector<decltype(read(st))> out;
+  while (st.step()) out.push_back(read(st));
+  return out;
+}
 
 /// Incremental SHA-256 (libsodium crypto_hash_sha256) with little-endian field writers.
 class Sha256 {

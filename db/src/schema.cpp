@@ -149,9 +149,84 @@ ALTER TABLE jobs ADD COLUMN revision INTEGER NOT NULL DEFAULT 0;
 CREATE INDEX jobs_queue ON jobs (station, state, priority DESC, id);
 )sql";
 
+// v3. Administration and the LIMS side: users can be revoked (their sessions
+// end with it), tokens say when they were revoked; webhooks with their signing
+// secrets, the deliveries queued for them (one per webhook and event, retried
+// until delivered or given up) and the append-only log of every attempt;
+// Idempotency-Key replays kept across restarts, per credential.
+// Self-contained: it only adds columns and tables, so it can be renumbered.
+constexpr std::string_view kV3AdminWebhooksIdempotency = R"sql(
+ALTER TABLE users ADD COLUMN revoked INTEGER NOT NULL DEFAULT 0 CHECK (revoked IN (0, 1));
+ALTER TABLE users ADD COLUMN revoked_at_ms INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE tokens ADD COLUMN revoked_at_ms INTEGER NOT NULL DEFAULT 0;
+
+CREATE TABLE webhooks (
+  id            INTEGER PRIMARY KEY AUTOINCREMENT,
+  url           TEXT    NOT NULL CHECK (url <> ''),
+  description   TEXT    NOT NULL DEFAULT '',
+  events        TEXT    NOT NULL CHECK (events <> ''),  -- event types, separated by one space
+  secret        TEXT    NOT NULL CHECK (substr(secret, 1, 6) = 'whsec_'),
+  created_by    TEXT    NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  revoked       INTEGER NOT NULL DEFAULT 0 CHECK (revoked IN (0, 1)),
+  revoked_at_ms INTEGER NOT NULL DEFAULT 0
+);
+
+-- One row per webhook and event; payload is the exact body that is signed and sent.
+CREATE TABLE webhook_deliveries (
+  id                 INTEGER PRIMARY KEY AUTOINCREMENT,
+  webhook_id         INTEGER NOT NULL REFERENCES webhooks (id),
+  event_id           TEXT    NOT NULL CHECK (event_id <> ''),
+  event_type         TEXT    NOT NULL CHECK (event_type <> ''),
+  payload            TEXT    NOT NULL,
+  state              TEXT    NOT NULL CHECK (state IN ('pending', 'delivered', 'failed', 'cancelled')),
+  attempts           INTEGER NOT NULL DEFAULT 0 CHECK (attempts >= 0),
+  next_attempt_at_ms INTEGER NOT NULL,
+  created_at_ms      INTEGER NOT NULL,
+  UNIQUE (webhook_id, event_id)
+);
+CREATE INDEX webhook_deliveries_due ON webhook_deliveries (state, next_attempt_at_ms);
+
+CREATE TABLE webhook_attempts (
+  id                 INTEGER PRIMARY KEY AUTOINCREMENT,
+  delivery_id        INTEGER NOT NULL REFERENCES webhook_deliveries (id),
+  webhook_id         INTEGER NOT NULL REFERENCES webhooks (id),
+  event_id           TEXT    NOT NULL,
+  event_type         TEXT    NOT NULL,
+  attempt            INTEGER NOT NULL CHECK (attempt >= 1),
+  attempted_at_ms    INTEGER NOT NULL,
+  http_status        INTEGER,                     -- NULL: no HTTP response (error says why)
+  error              TEXT    NOT NULL DEFAULT '',
+  duration_ms        INTEGER NOT NULL CHECK (duration_ms >= 0),
+  next_attempt_at_ms INTEGER NOT NULL DEFAULT 0,  -- 0: no further attempt
+  UNIQUE (delivery_id, attempt)
+);
+CREATE INDEX webhook_attempts_by_webhook ON webhook_attempts (webhook_id, id);
+CREATE TRIGGER webhook_attempts_append_only_update BEFORE UPDATE ON webhook_attempts
+BEGIN SELECT RAISE(ABORT, 'webhook_attempts is append-only: an attempt is never rewritten'); END;
+CREATE TRIGGER webhook_attempts_append_only_delete BEFORE DELETE ON webhook_attempts
+BEGIN SELECT RAISE(ABORT, 'webhook_attempts is append-only: an attempt is never deleted'); END;
+
+-- principal: "user:<id>" or "token:<id>"; request_hash: SHA-256 hex of the method,
+-- path and canonical body; the response as first sent.
+CREATE TABLE idempotency_keys (
+  principal     TEXT    NOT NULL,
+  key           TEXT    NOT NULL,
+  request_hash  TEXT    NOT NULL,
+  status        INTEGER NOT NULL,
+  headers_json  TEXT    NOT NULL,
+  body          TEXT    NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  PRIMARY KEY (principal, key)
+) WITHOUT ROWID;
+CREATE INDEX idempotency_keys_age ON idempotency_keys (created_at_ms);
+)sql";
+
 constexpr std::array kMigrations = {
     Migration{1, "jobs, steps, IMU record store, results, users/tokens/sessions, settings, audit log", kV1},
     Migration{2, "job priority, the per-station queue index, job revision", kV2},
+    Migration{3, "user revocation, webhooks with their deliveries and attempts, persisted idempotency keys",
+              kV3AdminWebhooksIdempotency},
 };
 
 }  // namespace

@@ -6,6 +6,19 @@ namespace {
 
 using DatabaseTest = DbTest;
 
+/// Takes a file of this build back to v2 as the release before v3 wrote it: no
+/// user revocation, no webhooks, no stored Idempotency-Keys.
+void take_back_to_v2(Database& db) {
+  db.exec("DROP TABLE idempotency_keys");
+  db.exec("DROP TABLE webhook_attempts");  // its triggers and index go with it
+  db.exec("DROP TABLE webhook_deliveries");
+  db.exec("DROP TABLE webhooks");
+  db.exec("ALTER TABLE users DROP COLUMN revoked");
+  db.exec("ALTER TABLE users DROP COLUMN revoked_at_ms");
+  db.exec("ALTER TABLE tokens DROP COLUMN revoked_at_ms");
+  db.exec("DELETE FROM schema_migrations WHERE version = 3");
+}
+
 TEST_F(DatabaseTest, FileDatabaseRunsInWalModeWithSynchronousFull) {
   // Guards the durability settings the technical record relies on (DESIGN "Data").
   auto mode = db->prepare("PRAGMA journal_mode");
@@ -18,9 +31,10 @@ TEST_F(DatabaseTest, FileDatabaseRunsInWalModeWithSynchronousFull) {
 
 TEST_F(DatabaseTest, NewFileIsAtTheLatestSchemaVersion) {
   EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
-  EXPECT_EQ(db->schema_version(), 2);
+  EXPECT_EQ(db->schema_version(), 3);
   for (const char* table : {"jobs", "job_steps", "imu_blocks", "results", "users", "tokens", "sessions", "settings",
-                            "audit_log", "schema_migrations"}) {
+                            "audit_log", "schema_migrations", "webhooks", "webhook_deliveries", "webhook_attempts",
+                            "idempotency_keys"}) {
     auto st = db->prepare("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = ?");
     st.bind(1, table);
     ASSERT_TRUE(st.step());
@@ -32,12 +46,12 @@ TEST_F(DatabaseTest, ReopeningAnExistingFileAppliesNothing) {
   const auto applied_at = scalar(*db, "SELECT applied_at_ms FROM schema_migrations WHERE version = 1");
   const auto id = JobRepository(db).create("st1", "{}", "alice");
   reopen();
-  EXPECT_EQ(db->schema_version(), 2);
-  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 2);
+  EXPECT_EQ(db->schema_version(), 3);
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 3);
   EXPECT_EQ(scalar(*db, "SELECT applied_at_ms FROM schema_migrations WHERE version = 1"), applied_at);
   ASSERT_TRUE(JobRepository(db).get(id).has_value()) << "data survives reopen";
   reopen();
-  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 2);
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 3);
 }
 
 // A database of the previous version (v1: jobs without a priority) opened by this
@@ -47,13 +61,14 @@ TEST_F(DatabaseTest, VersionOneFileIsMigratedKeepingItsJobs) {
   const auto a = jobs.create("st1", R"({"items":["scale_factor"]})", "alice");
   jobs.set_state(a, "done", "14 results");
   const auto b = jobs.create("st1", "{}", "bob");
-  // Take the file back to v1 as the previous release wrote it.
+  // Take the file back to v1 as that release wrote it.
+  take_back_to_v2(*db);
   db->exec("DROP INDEX jobs_queue");
   db->exec("ALTER TABLE jobs DROP COLUMN priority");
   db->exec("ALTER TABLE jobs DROP COLUMN revision");
   db->exec("DELETE FROM schema_migrations WHERE version = 2");
   reopen();
-  EXPECT_EQ(db->schema_version(), 2);
+  EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
   JobRepository after(db);
   ASSERT_TRUE(after.get(a).has_value());
   EXPECT_EQ(after.get(a)->state, "done");
@@ -62,6 +77,50 @@ TEST_F(DatabaseTest, VersionOneFileIsMigratedKeepingItsJobs) {
   EXPECT_EQ(after.next_queued("st1")->id, b);
   const auto c = after.create("st1", "{}", "carol", 5);
   EXPECT_EQ(after.next_queued("st1")->id, c) << "the migrated queue orders by priority";
+}
+
+// A database of v2 (users that cannot be revoked, no webhooks) opened by this
+// one: v3 is applied once; every user, token, session and job is kept, nobody
+// is revoked by it, and the new tables work.
+TEST_F(DatabaseTest, VersionTwoFileIsMigratedKeepingItsUsersAndTokens) {
+  AuthRepository auth(db);
+  const auto alice = auth.add_user("alice", "hash-a", "admin");
+  const auto live_token = auth.add_token("lims", "operator", "hash-live");
+  const auto old_token = auth.add_token("old", "reviewer", "hash-old");
+  auth.revoke_token(old_token);
+  auth.add_session({"sess", alice, "csrf", std::numeric_limits<std::int64_t>::max()});
+  const auto job = JobRepository(db).create("st1", "{}", "alice", 3);
+  take_back_to_v2(*db);
+  // The v2 release goes on writing rows without the new columns.
+  db->exec("INSERT INTO users (username, password_hash, role, created_at_ms) VALUES ('bob', 'hash-b', 'operator', 7)");
+  ASSERT_EQ(db->schema_version(), 2);
+
+  reopen();
+  EXPECT_EQ(db->schema_version(), 3);
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations WHERE version = 3"), 1);
+  AuthRepository after(db);
+  const auto a = after.user_by_id(alice);
+  ASSERT_TRUE(a.has_value());
+  EXPECT_EQ(a->password_hash, "hash-a");
+  EXPECT_FALSE(a->revoked);
+  EXPECT_EQ(a->revoked_at_ms, 0);
+  const auto b = after.user_by_name("bob");
+  ASSERT_TRUE(b.has_value());
+  EXPECT_EQ(b->created_at_ms, 7);
+  EXPECT_FALSE(b->revoked);
+  EXPECT_FALSE(after.token_by_hash("hash-live")->revoked);
+  EXPECT_EQ(after.token_by_id(live_token)->name, "lims");
+  EXPECT_TRUE(after.token_by_hash("hash-old")->revoked) << "a revocation made before v3 stands";
+  EXPECT_EQ(after.token_by_hash("hash-old")->revoked_at_ms, 0) << "its time was not kept then";
+  EXPECT_TRUE(after.session("sess", 0).has_value());
+  EXPECT_EQ(JobRepository(db).get(job)->priority, 3);
+  // The new parts work on the migrated file.
+  EXPECT_EQ(after.revoke_user(b->id), AuthRepository::UserRevocation::revoked);
+  EXPECT_EQ(after.revoke_user(alice), AuthRepository::UserRevocation::last_admin);
+  for (const char* table : {"webhooks", "webhook_deliveries", "webhook_attempts", "idempotency_keys"})
+    EXPECT_EQ(scalar(*db, std::string("SELECT COUNT(*) FROM ") + table), 0) << table;
+  reopen();
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 3) << "applied once";
 }
 
 TEST_F(DatabaseTest, FileFromANewerSchemaIsRefused) {

@@ -164,6 +164,9 @@ struct UserRow {
   std::string username;
   std::string password_hash;   ///< libsodium crypto_pwhash_str
   std::string role;            ///< operator, reviewer, admin
+  std::int64_t created_at_ms = 0;
+  bool revoked = false;        ///< a revoked user cannot log in; the row stays on record
+  std::int64_t revoked_at_ms = 0;  ///< 0 while not revoked
 };
 
 struct TokenRow {
@@ -173,6 +176,7 @@ struct TokenRow {
   std::string token_hash;      ///< hex of a keyed BLAKE2b of the token; the token itself is never stored
   std::int64_t created_at_ms = 0;
   bool revoked = false;
+  std::int64_t revoked_at_ms = 0;  ///< 0 while not revoked (and for tokens revoked before schema v3)
 };
 
 struct SessionRow {
@@ -189,10 +193,21 @@ class AuthRepository {
   std::optional<UserRow> user_by_name(const std::string& username) const;
   std::optional<UserRow> user_by_id(std::int64_t id) const;
   std::int64_t count_users() const;
+  /// Users, newest first; `before_id` > 0 continues a page (cursor = last id seen).
+  std::vector<UserRow> list_users(int limit, std::int64_t before_id = 0) const;
+
+  enum class UserRevocation { revoked, not_found, already_revoked, last_admin };
+  /// In one transaction: marks the user revoked and deletes their sessions, unless
+  /// they are the last admin that is not revoked (then nothing changes).
+  UserRevocation revoke_user(std::int64_t id);
 
   std::int64_t add_token(const std::string& name, const std::string& role, const std::string& token_hash);
   std::optional<TokenRow> token_by_hash(const std::string& token_hash) const;
-  /// Marks a token revoked (it stays on record); throws DbError when there is no such token.
+  std::optional<TokenRow> token_by_id(std::int64_t id) const;
+  /// Tokens, newest first; `before_id` > 0 continues a page (cursor = last id seen).
+  std::vector<TokenRow> list_tokens(int limit, std::int64_t before_id = 0) const;
+  /// Marks a token revoked (it stays on record; the first revocation's time is
+  /// kept); throws DbError when there is no such token.
   void revoke_token(std::int64_t id);
 
   void add_session(const SessionRow& s);
