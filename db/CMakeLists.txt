@@ -7,6 +7,8 @@ add_library(navcal_db
   src/results.cpp
   src/auth.cpp
   src/audit.cpp
+  src/webhooks.cpp
+  src/idempotency.cpp
 )
 add_library(navcal::db ALIAS navcal_db)
 target_include_directories(navcal_db PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

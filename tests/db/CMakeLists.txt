@@ -6,6 +6,7 @@ add_executable(navcal_db_tests
   test_auth.cpp
   test_audit.cpp
   test_concurrency.cpp
+  test_webhooks.cpp
 )
 # libsodium directly: the tests recompute record and audit hashes from the
 # documented byte layouts, independently of the library's own code.
