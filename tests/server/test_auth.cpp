@@ -124,23 +124,25 @@ TEST(AuthPassword, HashIsArgon2idSaltedAndVerifies) {
 
 TEST(AuthUsers, CreateUserValidation) {
   AuthDb t;
-  expect_invalid_user(*t.auth, "", "password1", "operator", "username");
-  expect_invalid_user(*t.auth, std::string(65, 'a'), "password1", "operator", "username");
-  expect_invalid_user(*t.auth, "with space", "password1", "operator", "username");
-  expect_invalid_user(*t.auth, "semi;colon", "password1", "operator", "username");
-  expect_invalid_user(*t.auth, "\xc3\xbc" "ser", "password1", "operator", "username");
-  expect_invalid_user(*t.auth, "alice", "short77", "operator", "at least 8");
-  expect_invalid_user(*t.auth, "alice", "password1", "root", "role");
-  expect_invalid_user(*t.auth, "alice", "password1", "", "role");
+  expect_invalid_user(*t.auth, "", "password-one", "operator", "username");
+  expect_invalid_user(*t.auth, std::string(65, 'a'), "password-one", "operator", "username");
+  expect_invalid_user(*t.auth, "with space", "password-one", "operator", "username");
+  expect_invalid_user(*t.auth, "semi;colon", "password-one", "operator", "username");
+  expect_invalid_user(*t.auth, "\xc3\xbc" "ser", "password-one", "operator", "username");
+  expect_invalid_user(*t.auth, "alice", "elevenchars", "operator", "at least 12");
+  expect_invalid_user(*t.auth, "alice", std::string(1025, 'p'), "operator", "at most 1024");
+  expect_invalid_user(*t.auth, "alice-in-lab", "alice-in-lab", "operator", "not be the username");
+  expect_invalid_user(*t.auth, "alice", "password-one", "root", "role");
+  expect_invalid_user(*t.auth, "alice", "password-one", "", "role");
   EXPECT_EQ(t.count("SELECT count(*) FROM users"), 0);
 
-  const auto id = t.auth->create_user(std::string(64, 'a'), "exactly8", "reviewer");
+  const auto id = t.auth->create_user(std::string(64, 'a'), "exactly12chr", "reviewer");
   EXPECT_GT(id, 0);
-  EXPECT_GT(t.auth->create_user("Op.er_at-or9", "password1", "operator"), id);
+  EXPECT_GT(t.auth->create_user("Op.er_at-or9", "password-one", "operator"), id);
   expect_invalid_user(*t.auth, "Op.er_at-or9", "another-password", "admin", "already exists");
   EXPECT_EQ(t.count("SELECT count(*) FROM users"), 2);
   // The password itself is not stored, only its Argon2id hash.
-  EXPECT_EQ(t.all_text("users").find("password1"), std::string::npos);
+  EXPECT_EQ(t.all_text("users").find("password-one"), std::string::npos);
   EXPECT_EQ(t.count("SELECT count(*) FROM users WHERE password_hash LIKE '$argon2id$%'"), 2);
 }
 

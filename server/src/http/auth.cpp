@@ -1,6 +1,7 @@
 #include "navcal/server/auth.hpp"
 
 #include <sodium.h>
+#include <spdlog/spdlog.h>
 
 #include <array>
 #include <chrono>
@@ -18,6 +19,7 @@ constexpr std::size_t kRandomBytes = 32;
 // base64url without padding of 32 bytes.
 constexpr std::size_t kRandomTextLength = 43;
 constexpr std::size_t kFirstAdminPasswordLength = 20;
+constexpr std::size_t kMaxTokenNameLength = 200;
 constexpr std::string_view kBase64UrlAlphabet =
     "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
 
@@ -67,9 +69,19 @@ int role_rank(const std::string& role) {
   return 0;
 }
 
+UserInfo user_info(const db::UserRow& u) {
+  return UserInfo{u.id, u.username, u.role, u.created_at_ms, u.revoked, u.revoked_at_ms};
+}
+
+TokenInfo token_info(const db::TokenRow& t) {
+  return TokenInfo{t.id, t.name, t.role, t.created_at_ms, t.revoked, t.revoked_at_ms};
+}
+
 }  // namespace
 
 std::string_view to_string(Principal::Kind k) { return k == Principal::Kind::user ? "user" : "token"; }
+
+std::string credential_id(const Principal& p) { return std::string(to_string(p.kind)) + ":" + std::to_string(p.id); }
 
 Auth::Auth(std::shared_ptr<db::Database> db) : db_(std::move(db)) {
   if (!db_) throw std::invalid_argument("Auth needs an open database");
@@ -83,6 +95,21 @@ Auth::~Auth() { sodium_memzero(key_.data(), key_.size()); }
 void Auth::validate_role(const std::string& role) {
   if (role_rank(role) == 0)
     throw std::invalid_argument("role must be operator, reviewer or admin, got '" + role + "'");
+}
+
+void Auth::validate_username(const std::string& username) {
+  if (!valid_username(username))
+    throw std::invalid_argument("username must be 1–64 characters of A–Z, a–z, 0–9, '.', '_' or '-', got '" +
+                                username + "'");
+}
+
+void Auth::validate_password(const std::string& username, const std::string& password) {
+  if (password.size() < kMinPasswordLength)
+    throw std::invalid_argument("password must have at least " + std::to_string(kMinPasswordLength) +
+                                " characters");
+  if (password.size() > kMaxPasswordLength)
+    throw std::invalid_argument("password must have at most " + std::to_string(kMaxPasswordLength) + " characters");
+  if (password == username) throw std::invalid_argument("password must not be the username");
 }
 
 bool Auth::role_at_least(const std::string& role, const std::string& required) {
@@ -137,31 +164,88 @@ std::string Auth::keyed_hash_hex(std::string_view secret_value) {
   return hex;
 }
 
-std::int64_t Auth::create_user(const std::string& username, const std::string& password, const std::string& role) {
-  if (!valid_username(username))
-    throw std::invalid_argument("username must be 1–64 characters of A–Z, a–z, 0–9, '.', '_' or '-', got '" +
-                                username + "'");
-  if (password.size() < kMinPasswordLength)
-    throw std::invalid_argument("password must have at least " + std::to_string(kMinPasswordLength) +
-                                " characters");
+std::int64_t Auth::create_user(const std::string& username, const std::string& password, const std::string& role,
+                               const std::string& actor) {
+  validate_username(username);
+  validate_password(username, password);
   validate_role(role);
   const std::string hash = hash_password(password);
   std::lock_guard lk(lk_);
   if (repo_->user_by_name(username))
     throw std::invalid_argument("user '" + username + "' already exists; choose another name");
   const std::int64_t id = repo_->add_user(username, hash, role);
-  audit_->append("system", "user.create", username + " role=" + role);
+  record(actor, "user.create", username + " (user " + std::to_string(id) + ") role=" + role);
   return id;
 }
 
-std::string Auth::create_token(const std::string& name, const std::string& role) {
-  if (name.empty()) throw std::invalid_argument("a token needs a name (who or what uses it, e.g. \"lims\")");
-  validate_role(role);
-  const std::string token = std::string(kTokenPrefix) + random_text();
+std::vector<UserInfo> Auth::list_users(int limit, std::int64_t before_id) {
   std::lock_guard lk(lk_);
-  repo_->add_token(name, role, keyed_hash_hex(token));
-  audit_->append("system", "token.create", name + " role=" + role);
-  return token;
+  std::vector<UserInfo> out;
+  for (const auto& u : repo_->list_users(limit, before_id)) out.push_back(user_info(u));
+  return out;
+}
+
+std::optional<UserInfo> Auth::user(std::int64_t id) {
+  std::lock_guard lk(lk_);
+  if (auto u = repo_->user_by_id(id)) return user_info(*u);
+  return std::nullopt;
+}
+
+Revocation Auth::revoke_user(std::int64_t id, const Principal& by) {
+  if (by.kind == Principal::Kind::user && by.id == id) return Revocation::self;
+  std::lock_guard lk(lk_);
+  const auto user = repo_->user_by_id(id);
+  switch (repo_->revoke_user(id)) {
+    case db::AuthRepository::UserRevocation::not_found: return Revocation::not_found;
+    case db::AuthRepository::UserRevocation::already_revoked: return Revocation::already_revoked;
+    case db::AuthRepository::UserRevocation::last_admin: return Revocation::last_admin;
+    case db::AuthRepository::UserRevocation::revoked: break;
+  }
+  record(by.name, "user.revoke",
+         (user ? user->username : std::string("?")) + " (user " + std::to_string(id) + "): sessions ended");
+  return Revocation::revoked;
+}
+
+std::string Auth::create_token(const std::string& name, const std::string& role) {
+  return issue_token(name, role, "system").token;
+}
+
+IssuedToken Auth::issue_token(const std::string& name, const std::string& role, const std::string& actor) {
+  if (name.empty()) throw std::invalid_argument("a token needs a name (who or what uses it, e.g. \"lims\")");
+  if (name.size() > kMaxTokenNameLength)
+    throw std::invalid_argument("a token's name must have at most " + std::to_string(kMaxTokenNameLength) +
+                                " characters");
+  validate_role(role);
+  IssuedToken issued;
+  issued.token = std::string(kTokenPrefix) + random_text();
+  std::lock_guard lk(lk_);
+  const std::int64_t id = repo_->add_token(name, role, keyed_hash_hex(issued.token));
+  record(actor, "token.create", name + " (token " + std::to_string(id) + ") role=" + role);
+  issued.info = token_info(*repo_->token_by_id(id));
+  return issued;
+}
+
+std::vector<TokenInfo> Auth::list_tokens(int limit, std::int64_t before_id) {
+  std::lock_guard lk(lk_);
+  std::vector<TokenInfo> out;
+  for (const auto& t : repo_->list_tokens(limit, before_id)) out.push_back(token_info(t));
+  return out;
+}
+
+std::optional<TokenInfo> Auth::token(std::int64_t id) {
+  std::lock_guard lk(lk_);
+  if (auto t = repo_->token_by_id(id)) return token_info(*t);
+  return std::nullopt;
+}
+
+Revocation Auth::revoke_token(std::int64_t id, const std::string& actor) {
+  std::lock_guard lk(lk_);
+  const auto t = repo_->token_by_id(id);
+  if (!t) return Revocation::not_found;
+  if (t->revoked) return Revocation::already_revoked;
+  repo_->revoke_token(id);
+  record(actor, "token.revoke", t->name + " (token " + std::to_string(id) + ")");
+  return Revocation::revoked;
 }
 
 std::optional<Principal> Auth::authenticate_bearer(const std::string& token) {
@@ -171,7 +255,7 @@ std::optional<Principal> Auth::authenticate_bearer(const std::string& token) {
   std::lock_guard lk(lk_);
   const auto row = repo_->token_by_hash(keyed_hash_hex(token));
   if (!row || row->revoked) return std::nullopt;
-  return Principal{Principal::Kind::token, row->name, row->role, ""};
+  return Principal{Principal::Kind::token, row->name, row->role, "", row->id};
 }
 
 std::optional<LoginResult> Auth::login(const std::string& username, const std::string& password) {
@@ -181,15 +265,16 @@ std::optional<LoginResult> Auth::login(const std::string& username, const std::s
     user = repo_->user_by_name(username);
   }
   // Verify against a dummy hash for an unknown user, so both failures cost the same.
-  const bool ok = verify_password(password, user ? user->password_hash : dummy_hash()) && user.has_value();
+  const bool password_ok = verify_password(password, user ? user->password_hash : dummy_hash());
   std::lock_guard lk(lk_);
-  if (!ok) {
-    audit_->append(username, "login.failed", user ? "wrong password" : "unknown user");
+  if (!password_ok || !user || user->revoked) {
+    audit_->append(username, "login.failed",
+                   !user ? "unknown user" : (!password_ok ? "wrong password" : "revoked user"));
     return std::nullopt;
   }
   LoginResult r;
   r.session_cookie = random_text();
-  r.principal = Principal{Principal::Kind::user, user->username, user->role, random_text()};
+  r.principal = Principal{Principal::Kind::user, user->username, user->role, random_text(), user->id};
   repo_->add_session(db::SessionRow{keyed_hash_hex(r.session_cookie), user->id, r.principal.csrf_token,
                                     now_ms() + kSessionLifetimeS * 1000});
   audit_->append(user->username, "login", "session opened");
@@ -202,8 +287,8 @@ std::optional<Principal> Auth::authenticate_session(const std::string& session_c
   const auto s = repo_->session(keyed_hash_hex(session_cookie), now_ms());
   if (!s) return std::nullopt;
   const auto user = repo_->user_by_id(s->user_id);
-  if (!user) return std::nullopt;
-  return Principal{Principal::Kind::user, user->username, user->role, s->csrf_token};
+  if (!user || user->revoked) return std::nullopt;
+  return Principal{Principal::Kind::user, user->username, user->role, s->csrf_token, user->id};
 }
 
 void Auth::logout(const std::string& session_cookie) {
@@ -243,6 +328,14 @@ std::optional<std::string> Auth::ensure_first_admin() {
 void Auth::audit(const std::string& actor, const std::string& action, const std::string& detail) {
   std::lock_guard lk(lk_);
   audit_->append(actor, action, detail);
+}
+
+void Auth::record(const std::string& actor, const std::string& action, const std::string& detail) noexcept {
+  try {
+    audit_->append(actor, action, detail);
+  } catch (const std::exception& e) {
+    spdlog::error("audit log: could not record {} by {} ({}): {}", action, actor, detail, e.what());
+  }
 }
 
 }  // namespace navcal::server

@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace navcal::db {
 class Database;
@@ -32,9 +33,46 @@ struct Principal {
   std::string name;        ///< username, or the token's name
   std::string role;        ///< operator, reviewer, admin
   std::string csrf_token;  ///< the session's CSRF token ("" for bearer tokens)
+  std::int64_t id = 0;     ///< the user's or the token's id (names of tokens need not be unique)
 };
 
 std::string_view to_string(Principal::Kind k);
+/// "user:<id>" or "token:<id>": one credential, whatever its name.
+std::string credential_id(const Principal& p);
+
+/// A user as the administration lists them (never the password hash).
+struct UserInfo {
+  std::int64_t id = 0;
+  std::string username;
+  std::string role;
+  std::int64_t created_at_ms = 0;  ///< Unix ms
+  bool revoked = false;
+  std::int64_t revoked_at_ms = 0;  ///< 0 while not revoked
+};
+
+/// A bearer token as the administration lists them (never the token or its hash).
+struct TokenInfo {
+  std::int64_t id = 0;
+  std::string name;
+  std::string role;
+  std::int64_t created_at_ms = 0;
+  bool revoked = false;
+  std::int64_t revoked_at_ms = 0;  ///< 0 while not revoked, or revoked before revocation times were kept
+};
+
+/// A new bearer token: its record and its plaintext (shown once, never stored).
+struct IssuedToken {
+  TokenInfo info;
+  std::string token;
+};
+
+enum class Revocation {
+  revoked,          ///< done: refused from now on
+  not_found,
+  already_revoked,
+  last_admin,       ///< the last admin who is not revoked stays
+  self,             ///< a user cannot revoke themselves
+};
 
 /// A successful login: who, and the cookie value to set (plaintext, shown once).
 struct LoginResult {
@@ -45,7 +83,8 @@ struct LoginResult {
 class Auth {
  public:
   static constexpr std::int64_t kSessionLifetimeS = 43'200;  ///< 12 h, the cookie's Max-Age
-  static constexpr std::size_t kMinPasswordLength = 8;
+  static constexpr std::size_t kMinPasswordLength = 12;
+  static constexpr std::size_t kMaxPasswordLength = 1024;
 
   /// Calls sodium_init() (once per process); throws std::runtime_error when libsodium
   /// cannot initialise.
@@ -56,6 +95,11 @@ class Auth {
 
   /// Throws std::invalid_argument unless role is operator, reviewer or admin.
   static void validate_role(const std::string& role);
+  /// Throws std::invalid_argument unless the username is 1–64 of [A-Za-z0-9._-].
+  static void validate_username(const std::string& username);
+  /// Throws std::invalid_argument unless the password has kMinPasswordLength…
+  /// kMaxPasswordLength characters and is not the username.
+  static void validate_password(const std::string& username, const std::string& password);
   /// admin ⊇ reviewer ⊇ operator. Unknown roles have no rights.
   static bool role_at_least(const std::string& role, const std::string& required);
 
@@ -69,14 +113,30 @@ class Auth {
   /// Constant-time check of `password` against a crypto_pwhash_str hash.
   bool verify_password(const std::string& password, const std::string& hash);
 
-  /// Adds a user. Throws std::invalid_argument for an invalid username
-  /// (1–64 of [A-Za-z0-9._-]), a password shorter than kMinPasswordLength, a bad role,
-  /// or an existing username.
-  std::int64_t create_user(const std::string& username, const std::string& password, const std::string& role);
+  /// Adds a user (audited as done by `actor`). Throws std::invalid_argument for an
+  /// invalid username (1–64 of [A-Za-z0-9._-]), a password outside
+  /// kMinPasswordLength…kMaxPasswordLength characters or equal to the username, a
+  /// bad role, or an existing username.
+  std::int64_t create_user(const std::string& username, const std::string& password, const std::string& role,
+                           const std::string& actor = "system");
+  /// Users, newest first, up to `limit`, below id `before_id` when it is > 0.
+  std::vector<UserInfo> list_users(int limit, std::int64_t before_id = 0);
+  std::optional<UserInfo> user(std::int64_t id);
+  /// Revokes the user `id` on behalf of `by`: they can no longer log in and their
+  /// sessions end at once. Refuses `by` themselves and the last admin. Audited when done.
+  Revocation revoke_user(std::int64_t id, const Principal& by);
 
   /// Creates a bearer token; returns its plaintext (shown once), stores its hash.
   /// Throws std::invalid_argument for an empty name or a bad role.
   std::string create_token(const std::string& name, const std::string& role);
+  /// As create_token, audited as done by `actor`, with the token's record.
+  /// Throws std::invalid_argument for a name that is empty or over 200 characters, or a bad role.
+  IssuedToken issue_token(const std::string& name, const std::string& role, const std::string& actor);
+  /// Tokens, newest first, up to `limit`, below id `before_id` when it is > 0.
+  std::vector<TokenInfo> list_tokens(int limit, std::int64_t before_id = 0);
+  std::optional<TokenInfo> token(std::int64_t id);
+  /// Revokes the token `id`: it is refused from the next request on. Audited when done.
+  Revocation revoke_token(std::int64_t id, const std::string& actor);
   /// The token's principal, or nullopt for a malformed, unknown or revoked token.
   std::optional<Principal> authenticate_bearer(const std::string& token);
 
@@ -96,7 +156,15 @@ class Auth {
   /// Appends to the hash-chained audit log (thread-safe).
   void audit(const std::string& actor, const std::string& action, const std::string& detail);
 
+  /// The database the credentials live in (for the services beside Auth that
+  /// the routes use: webhooks, Idempotency-Key replays).
+  const std::shared_ptr<db::Database>& database() const { return db_; }
+
  private:
+  /// Audits an action that has already happened: a failed write is logged, not
+  /// thrown (the caller would retry an action that is done). Needs lk_ held.
+  void record(const std::string& actor, const std::string& action, const std::string& detail) noexcept;
+
   std::string keyed_hash_hex(std::string_view secret_value);  // needs lk_ held
   const std::string& dummy_hash();
 
