@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "http_test_bench.hpp"
+#include "route_calls.hpp"
 #include "navcal/server/routes.hpp"
 #include "navcal/server/version.hpp"
 
@@ -27,49 +28,7 @@ using nlohmann::json;
 
 namespace {
 
-using Headers = std::vector<std::pair<std::string, std::string>>;
-
-HttpRequest request(std::string method, std::string target, Headers headers = {}, std::string body = {}) {
-  HttpRequest r;
-  r.method = std::move(method);
-  r.target = std::move(target);
-  r.headers = std::move(headers);
-  r.body = std::move(body);
-  return r;
-}
-
-std::string header_or_empty(const HttpResponse& r, std::string_view name) {
-  const auto h = r.header(name);
-  return h ? std::string(*h) : std::string();
-}
-
-json body_of(const HttpResponse& r) {
-  json j = json::parse(r.body, nullptr, false);
-  EXPECT_FALSE(j.is_discarded()) << r.body;
-  return j;
-}
-
-/// Checks a problem+json response; returns its body.
-json expect_problem(const HttpResponse& r, int status, const std::string& field = {}) {
-  EXPECT_EQ(r.status, status) << r.body;
-  EXPECT_EQ(header_or_empty(r, "Content-Type"), "application/problem+json") << r.body;
-  json j = body_of(r);
-  EXPECT_EQ(j.value("status", 0), status) << r.body;
-  EXPECT_TRUE(j.contains("title")) << r.body;
-  EXPECT_TRUE(j["detail"].is_string()) << r.body;
-  if (!field.empty()) {
-    EXPECT_EQ(j.value("field", std::string()), field) << r.body;
-  }
-  return j;
-}
-
-/// The value of `name=` in a Set-Cookie header, "" when absent.
-std::string cookie_value(const std::string& set_cookie, const std::string& name) {
-  const auto p = set_cookie.find(name + "=");
-  if (p != 0) return {};
-  const auto start = name.size() + 1;
-  return set_cookie.substr(start, set_cookie.find(';') - start);
-}
+using namespace httptest;
 
 class RoutesTest : public ::testing::Test {
  protected:

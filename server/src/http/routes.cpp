@@ -19,22 +19,19 @@
 #include "navcal/server/api_error.hpp"
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/version.hpp"
+#include "idempotency.hpp"
+#include "request_helpers.hpp"
 
 namespace navcal::server {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+using namespace rest;
 
 namespace {
 
-// Request bodies: the body size is bounded by RouterConfig::max_body_bytes before
-// parsing; no route takes a document deeper than a few levels.
-constexpr drivers::formats::JsonTextLimits kRequestJsonLimits{.max_depth = 32, .max_bytes = SIZE_MAX};
-
 constexpr std::string_view kApiPrefix = "/api/v1";
 constexpr std::string_view kSessionCookie = "navcal_session";
-constexpr int kDefaultJobPage = 50;
-constexpr int kMaxJobPage = 500;
 
 char lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
 
@@ -50,32 +47,8 @@ std::string_view trim(std::string_view s) {
   return s;
 }
 
-std::vector<std::string_view> split(std::string_view s, char sep) {
-  std::vector<std::string_view> out;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t pos = s.find(sep, start);
-    out.push_back(s.substr(start, pos == std::string_view::npos ? std::string_view::npos : pos - start));
-    if (pos == std::string_view::npos) break;
-    start = pos + 1;
-  }
-  return out;
-}
-
 bool constant_time_equal(std::string_view a, std::string_view b) {
   return a.size() == b.size() && !a.empty() && sodium_memcmp(a.data(), b.data(), a.size()) == 0;
-}
-
-std::optional<std::string> query_param(std::string_view query, std::string_view name) {
-  if (query.empty()) return std::nullopt;
-  for (auto pair : split(query, '&')) {
-    const auto eq = pair.find('=');
-    if (pair.substr(0, eq) != name) continue;
-    std::string value(eq == std::string_view::npos ? std::string_view{} : pair.substr(eq + 1));
-    std::replace(value.begin(), value.end(), '+', ' ');
-    return percent_decode(value).value_or(value);
-  }
-  return std::nullopt;
 }
 
 std::optional<std::string> cookie(const HttpRequest& req, std::string_view name) {
@@ -94,14 +67,6 @@ bool is_unsafe(std::string_view method) {
   return method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
 }
 
-HttpResponse json_response(int status, const json& body) {
-  HttpResponse r;
-  r.status = status;
-  r.set_header("Content-Type", "application/json");
-  r.body = api::to_text(body);
-  return r;
-}
-
 std::string session_cookie_header(const HttpRequest& req, const std::string& value, std::int64_t max_age_s) {
   std::string c = std::string(kSessionCookie) + "=" + value + "; HttpOnly; SameSite=Strict; Path=/; Max-Age=" +
                   std::to_string(max_age_s);
@@ -111,34 +76,6 @@ std::string session_cookie_header(const HttpRequest& req, const std::string& val
 }
 
 json user_json(const Principal& p) { return {{"username", p.name}, {"role", p.role}}; }
-
-/// Parses a JSON object body within the server's JSON limits (depth, size, numbers
-/// within a double); the problem says what was wrong and where parsing stopped.
-std::variant<json, HttpResponse> parse_object_body(const HttpRequest& req) {
-  if (req.body.empty())
-    return Router::problem(400, "Bad Request", "the request body is empty; send a JSON object");
-  try {
-    json j = drivers::formats::parse_json_text(req.body, kRequestJsonLimits);
-    if (!j.is_object())
-      return Router::problem(400, "Bad Request",
-                             std::string("the request body must be a JSON object, got ") + j.type_name());
-    return j;
-  } catch (const drivers::formats::JsonTextError& e) {
-    return Router::problem(400, "Bad Request", e.what());
-  }
-}
-
-/// A path id: a positive integer in int64.
-std::variant<std::int64_t, HttpResponse> parse_id(std::string_view s, std::string_view param) {
-  std::int64_t v = 0;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (s.empty() || ec != std::errc{} || end != s.data() + s.size() || v <= 0 || s.front() == '0')
-    return Router::problem(400, "Bad Request",
-                           "path parameter '" + std::string(param) + "' must be a positive integer, got '" +
-                               std::string(s) + "'",
-                           param);
-  return v;
-}
 
 std::string mime_type(const fs::path& p) {
   static const std::map<std::string, std::string> types = {
@@ -267,7 +204,11 @@ bool origin_matches_host(const HttpRequest& req) {
 // ---- Router -------------------------------------------------------------------------------
 
 Router::Router(RouterConfig config, jobs::JobService& jobs, Auth& auth)
-    : config_(std::move(config)), jobs_(jobs), auth_(auth) {}
+    : config_(std::move(config)),
+      jobs_(jobs),
+      auth_(auth),
+      idem_(std::make_unique<IdempotencyStore>(auth.database(), config_.idempotency_window,
+                                               config_.idempotency_max_entries)) {}
 
 Router::~Router() = default;
 
@@ -500,16 +441,9 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
         if (auto denied = need_operator()) return std::move(*denied);
         return create_job(req, who, path);
       }
-      int limit = kDefaultJobPage;
-      if (const auto l = query_param(query, "limit")) {
-        const auto [end, ec] = std::from_chars(l->data(), l->data() + l->size(), limit);
-        if (l->empty() || ec != std::errc{} || end != l->data() + l->size() || limit < 1 || limit > kMaxJobPage)
-          return problem(400, "Bad Request",
-                         "query parameter 'limit' must be an integer 1…" + std::to_string(kMaxJobPage) + ", got '" +
-                             *l + "'",
-                         "limit", path);
-      }
-      return json_response(200, jobs_.list(limit, query_param(query, "cursor").value_or("")));
+      const auto limit = parse_limit(query, path);
+      if (const auto* r = std::get_if<HttpResponse>(&limit)) return *r;
+      return json_response(200, jobs_.list(std::get<int>(limit), query_param(query, "cursor").value_or("")));
     }
     case Route::job:
     case Route::job_results:
@@ -614,55 +548,19 @@ HttpResponse Router::create_job(const HttpRequest& req, const Principal& who, st
     return problem(400, "Bad Request", "the Idempotency-Key header must be 1–200 characters", "Idempotency-Key",
                    path);
 
-  const std::string slot = who.name + '\n' + key;
-  const std::string canonical = api::to_text(j);  // object keys are sorted: same JSON, same text
-  const auto now = std::chrono::steady_clock::now();
-  {
-    std::lock_guard lk(idem_m_);
-    std::erase_if(idem_, [&](const auto& kv) { return now - kv.second.at > config_.idempotency_window; });
-    if (const auto it = idem_.find(slot); it != idem_.end()) {
-      if (it->second.body_canonical != canonical)
-        return problem(422, "Unprocessable Content",
-                       "Idempotency-Key '" + key +
-                           "' was already used with a different body; use a new key for a new request",
-                       "Idempotency-Key", path);
-      if (!it->second.response)
-        return problem(409, "Conflict",
-                       "a request with Idempotency-Key '" + key + "' is still being processed; retry in a moment",
-                       "Idempotency-Key", path);
-      HttpResponse replay = *it->second.response;
-      replay.set_header("Idempotency-Replayed", "true");
-      return replay;
+  // Object keys are sorted: the same JSON is the same text, whatever its order and spacing.
+  const std::string request = req.method + " " + std::string(path) + "\n" + api::to_text(j);
+  return idem_->once(who, key, request, path, [&] {
+    HttpResponse r;
+    try {
+      r = run();
+    } catch (const ApiError& e) {
+      r = problem(e.status(), e.title(), e.what(), e.field(), path);
     }
-    while (idem_.size() >= config_.idempotency_max_entries) {
-      auto oldest = std::min_element(idem_.begin(), idem_.end(),
-                                     [](const auto& a, const auto& b) { return a.second.at < b.second.at; });
-      idem_.erase(oldest);
-    }
-    idem_.emplace(slot, IdempotencyEntry{canonical, std::nullopt, now});
-  }
-  auto forget = [&] {
-    std::lock_guard lk(idem_m_);
-    idem_.erase(slot);
-  };
-  HttpResponse r;
-  try {
-    r = run();
-  } catch (const ApiError& e) {
-    r = problem(e.status(), e.title(), e.what(), e.field(), path);
-  } catch (...) {
-    forget();
-    throw;
-  }
-  if (r.status >= 500) {
-    forget();
+    r.set_header("Cache-Control", "no-store");
+    r.set_header("X-Content-Type-Options", "nosniff");
     return r;
-  }
-  r.set_header("Cache-Control", "no-store");
-  r.set_header("X-Content-Type-Options", "nosniff");
-  std::lock_guard lk(idem_m_);
-  if (auto it = idem_.find(slot); it != idem_.end()) it->second.response = r;
-  return r;
+  });
 }
 
 HttpResponse Router::serve_static(const HttpRequest& req, std::string_view raw_path) {

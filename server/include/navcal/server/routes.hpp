@@ -18,6 +18,7 @@
 
 namespace navcal::server {
 namespace jobs { class JobService; }
+class IdempotencyStore;
 
 struct HttpRequest {
   std::string method;  ///< "GET", "POST", …
@@ -43,7 +44,7 @@ struct HttpResponse {
 struct RouterConfig {
   std::string web_root;                          ///< the built web UI (web/dist); "" → none
   std::size_t max_body_bytes = 1024 * 1024;      ///< body cap for /api (the sessions enforce it)
-  std::chrono::hours idempotency_window{24};     ///< how long an Idempotency-Key is remembered
+  std::chrono::hours idempotency_window{24};     ///< how long an Idempotency-Key is remembered (in the database)
   std::size_t idempotency_max_entries = 10'000;  ///< oldest keys are forgotten beyond this
 };
 
@@ -56,6 +57,7 @@ bool origin_matches_host(const HttpRequest& req);
 
 class Router {
  public:
+  /// Idempotency-Key replays live in auth's database.
   Router(RouterConfig config, jobs::JobService& jobs, Auth& auth);
   ~Router();
   Router(const Router&) = delete;
@@ -82,7 +84,6 @@ class Router {
 
  private:
   struct Route;
-  struct Idempotent;
 
   HttpResponse dispatch(const HttpRequest& req, std::string_view path, std::string_view query);
   HttpResponse serve_static(const HttpRequest& req, std::string_view path);
@@ -93,14 +94,7 @@ class Router {
   RouterConfig config_;
   jobs::JobService& jobs_;
   Auth& auth_;
-
-  struct IdempotencyEntry {
-    std::string body_canonical;
-    std::optional<HttpResponse> response;  ///< nullopt while the first request runs
-    std::chrono::steady_clock::time_point at;
-  };
-  std::mutex idem_m_;
-  std::map<std::string, IdempotencyEntry> idem_;  ///< key: principal name + '\n' + Idempotency-Key
+  std::unique_ptr<IdempotencyStore> idem_;  ///< POST /jobs replays, per credential
 };
 
 }  // namespace navcal::server
