@@ -5,6 +5,7 @@ target_compile_definitions(navcal_server PRIVATE NAVCAL_VERSION="${PROJECT_VERSI
 target_link_libraries(navcal_server
   PUBLIC navcal::core navcal::drivers navcal::db navcal::api nlohmann_json::nlohmann_json
   PRIVATE Boost::headers Threads::Threads PkgConfig::sodium spdlog::spdlog)
-# HTTP/WebSocket side and the jobs side.
+# HTTP/WebSocket side, the jobs side and the webhooks.
 include(http.cmake OPTIONAL)
 include(jobs.cmake OPTIONAL)
+include(webhooks.cmake)

@@ -1,3 +1,4 @@
-# HTTP/WebSocket tests and jobs tests, each its own binary.
+# HTTP/WebSocket tests, jobs tests and webhook tests, each its own binary.
 include(http_tests.cmake OPTIONAL)
 include(jobs_tests.cmake OPTIONAL)
+include(webhooks_tests.cmake)
