@@ -3,6 +3,7 @@
 add_executable(navcal_server_http_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_auth.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_routes.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_admin_routes.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_idempotency.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_ws_protocol.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_http_server.cpp)

@@ -19,6 +19,7 @@
 #include "navcal/server/api_error.hpp"
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/version.hpp"
+#include "admin_routes.hpp"
 #include "idempotency.hpp"
 #include "request_helpers.hpp"
 
@@ -208,7 +209,8 @@ Router::Router(RouterConfig config, jobs::JobService& jobs, Auth& auth)
       jobs_(jobs),
       auth_(auth),
       idem_(std::make_unique<IdempotencyStore>(auth.database(), config_.idempotency_window,
-                                               config_.idempotency_max_entries)) {}
+                                               config_.idempotency_max_entries)),
+      admin_(std::make_unique<AdminRoutes>(auth.database(), auth)) {}
 
 Router::~Router() = default;
 
@@ -334,6 +336,8 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
   const auto seg = split(path.substr(std::min(path.size(), kApiPrefix.size() + 1)), '/');
   Route rt;
   const auto n = seg.size();
+  if (n >= 1 && seg[0] == "admin")
+    return admin_->handle(req, path, query, [&] { return authenticate(req, path); });
   auto is = [&](std::size_t i, std::string_view s) { return i < n && seg[i] == s; };
   const bool param_ok = n >= 2 && !seg[1].empty();
   if (n == 1 && is(0, "health")) rt = {Route::health, "GET, HEAD", ""};

@@ -19,6 +19,7 @@
 namespace navcal::server {
 namespace jobs { class JobService; }
 class IdempotencyStore;
+class AdminRoutes;
 
 struct HttpRequest {
   std::string method;  ///< "GET", "POST", …
@@ -57,7 +58,7 @@ bool origin_matches_host(const HttpRequest& req);
 
 class Router {
  public:
-  /// Idempotency-Key replays live in auth's database.
+  /// Idempotency-Key replays and the admin routes' webhooks live in auth's database.
   Router(RouterConfig config, jobs::JobService& jobs, Auth& auth);
   ~Router();
   Router(const Router&) = delete;
@@ -95,6 +96,7 @@ class Router {
   jobs::JobService& jobs_;
   Auth& auth_;
   std::unique_ptr<IdempotencyStore> idem_;  ///< POST /jobs replays, per credential
+  std::unique_ptr<AdminRoutes> admin_;      ///< /api/v1/admin/…
 };
 
 }  // namespace navcal::server
