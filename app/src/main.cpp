@@ -27,6 +27,7 @@
 #include "navcal/server/jobs/station.hpp"
 #include "navcal/server/server.hpp"
 #include "navcal/server/version.hpp"
+#include "navcal/server/webhooks/dispatcher.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -202,6 +203,10 @@ int cmd_serve(int argc, char** argv) {
   auto db = open_db(data_dir);
   server::EventBus events;
   server::Auth auth(db);
+  // Before the job service, so that no state change goes unseen; deliveries left
+  // pending by the last run are sent when due.
+  server::webhooks::Dispatcher webhooks(db, events);
+  webhooks.start();
   server::jobs::JobService jobs(db, events);
 
   std::unique_ptr<app::VirtualStations> virtual_stations;
@@ -248,6 +253,7 @@ int cmd_serve(int argc, char** argv) {
   std::cout << "navcal: shutting down (signal " << sig << ")" << std::endl;
   srv.stop();
   jobs.shutdown();  // a running job is interrupted; its devices are left safe
+  webhooks.stop();  // after the jobs' last state changes are queued
   if (virtual_stations) virtual_stations->stop();
   return 0;
 }

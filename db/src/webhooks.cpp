@@ -144,9 +144,12 @@ int WebhookRepository::enqueue(const std::string& event_id, const std::string& e
 
 std::vector<WebhookDeliveryRow> WebhookRepository::due(std::int64_t now_ms, int limit) const {
   return detail::with_purpose("reading the webhook deliveries that are due", [&] {
+    // Only for webhooks not revoked: revoking cancels their deliveries, and a
+    // delivery left pending for one by other means must not be due forever.
     auto st = db_->prepare(detail::select_from(
         kDeliveryColumns, "webhook_deliveries",
-        "WHERE state = 'pending' AND next_attempt_at_ms <= ? ORDER BY next_attempt_at_ms, id LIMIT ?"));
+        "WHERE state = 'pending' AND next_attempt_at_ms <= ? "
+        "AND webhook_id IN (SELECT id FROM webhooks WHERE revoked = 0) ORDER BY next_attempt_at_ms, id LIMIT ?"));
     st.bind(1, now_ms).bind(2, limit);
     std::vector<WebhookDeliveryRow> out;
     while (st.step()) out.push_back(read_delivery(st));
@@ -156,7 +159,9 @@ std::vector<WebhookDeliveryRow> WebhookRepository::due(std::int64_t now_ms, int 
 
 std::optional<std::int64_t> WebhookRepository::next_due_at_ms() const {
   return detail::with_purpose("reading when the next webhook delivery is due", [&]() -> std::optional<std::int64_t> {
-    auto st = db_->prepare("SELECT MIN(next_attempt_at_ms) FROM webhook_deliveries WHERE state = 'pending'");
+    auto st = db_->prepare(
+        "SELECT MIN(next_attempt_at_ms) FROM webhook_deliveries WHERE state = 'pending' "
+        "AND webhook_id IN (SELECT id FROM webhooks WHERE revoked = 0)");
     if (!st.step() || st.col_is_null(0)) return std::nullopt;
     return st.col_int(0);
   });

@@ -145,6 +145,10 @@ TEST_F(WebhooksTest, RevokingCancelsPendingDeliveries) {
   EXPECT_TRUE(repo.due(1000, 10).empty());
   EXPECT_FALSE(repo.record_attempt(attempt_of(d, "", 0, 200))) << "an attempt that lost the race is not logged";
   EXPECT_TRUE(repo.attempts(w.id, 10).empty());
+  // A delivery pending for a revoked webhook (set by hand) is never due.
+  db->exec("UPDATE webhook_deliveries SET state = 'pending' WHERE id = " + std::to_string(d.id));
+  EXPECT_TRUE(repo.due(1000, 10).empty());
+  EXPECT_FALSE(repo.next_due_at_ms().has_value());
 }
 
 class IdempotencyTest : public DbTest {

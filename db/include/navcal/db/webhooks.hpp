@@ -72,9 +72,9 @@ class WebhookRepository {
   /// (same event_id) is not queued again. Returns how many deliveries were added.
   int enqueue(const std::string& event_id, const std::string& event_type, const std::string& payload,
               std::int64_t due_at_ms);
-  /// Pending deliveries due at `now_ms`, the longest due first.
+  /// Pending deliveries of webhooks not revoked, due at `now_ms`, the longest due first.
   std::vector<WebhookDeliveryRow> due(std::int64_t now_ms, int limit) const;
-  /// The earliest time a pending delivery is due; nullopt when none is pending.
+  /// The earliest time such a delivery is due; nullopt when none is pending.
   std::optional<std::int64_t> next_due_at_ms() const;
   std::optional<WebhookDeliveryRow> delivery(std::int64_t id) const;
 
