@@ -17,12 +17,25 @@ info:
       (HttpOnly, SameSite=Strict, 12 h). Unsafe methods (POST, PUT, PATCH, DELETE) made
       with the cookie must also send `X-CSRF-Token` equal to the `csrf_token` returned by
       login or `GET /auth/me`; or
-    - a bearer token (`Authorization: Bearer nvc_…`) created with `navcal user token`,
-      for a LIMS or a script. Tokens are stored hashed; the plaintext is shown once.
+    - a bearer token (`Authorization: Bearer nvc_…`) created with `navcal token create`
+      or `POST /admin/tokens`, for a LIMS or a script. Tokens are stored hashed; the
+      plaintext is shown once. A revoked token is refused from the next request on.
 
     Without credentials the server answers 401 with `WWW-Authenticate: Bearer`.
     Roles are `operator` ⊆ `reviewer` ⊆ `admin`; creating and cancelling jobs needs
-    `operator` or above.
+    `operator` or above, the `/admin` routes need `admin` (else 403 naming the role).
+
+    **Lists** (`GET /jobs`, `GET /admin/…`) are pages, newest first: `?limit=` (1…500,
+    default 50) and `?cursor=` (the `next_cursor` of the page before, null on the last).
+
+    **Webhooks** (see `webhooks` below): an admin registers an `http://` URL with
+    `POST /admin/webhooks`; every change of a job's state is POSTed to it, signed as
+    Standard Webhooks specifies (`webhook-id`, `webhook-timestamp`,
+    `webhook-signature: v1,<base64 HMAC-SHA256 over "{id}.{timestamp}.{body}">`, keyed
+    with the base64-decoded part of the `whsec_…` secret shown once at creation).
+    Only a 2xx answer counts as delivered; otherwise it is retried immediately, then
+    after 5 s, 5 min, 30 min, 2 h, 5 h, 10 h and 10 h (plus up to 10 % jitter), also
+    across restarts. Every attempt is listed by `GET /admin/webhooks/{id}/deliveries`.
 
     **Limits.** Request bodies under `/api` are capped at 1 MiB (413). Request headers
     must arrive within 30 s. Connections are kept alive.
@@ -42,6 +55,8 @@ tags:
   - name: stations
   - name: jobs
   - name: events
+  - name: admin
+    description: Users, bearer tokens and webhooks; the role `admin` only. Every action is audited.
 
 paths:
   /health:
@@ -194,8 +209,12 @@ paths:
       summary: Queue a calibration job on a station (operator or above).
       description: |
         With `Idempotency-Key`, a repeat of the same key with the same body within 24 h
-        replays the first response (same status, body and `Location`); the same key with
-        a different body is refused with 422.
+        replays the first response (same status, body and `Location`, plus
+        `Idempotency-Replayed: true`); the same key with a different body is refused
+        with 422, and a repeat while the first is still being handled with 409. Keys are
+        per credential (user or token) and kept in the database, so a replay works after
+        a restart too; at most 10,000 are kept, the oldest forgotten first. A 5xx answer
+        is not kept: retry it with the same key.
       parameters:
         - $ref: '#/components/parameters/CsrfToken'
         - name: Idempotency-Key
@@ -221,6 +240,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '422': {$ref: '#/components/responses/Unprocessable'}
 
@@ -428,6 +448,256 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
 
+  /admin/users:
+    get:
+      tags: [admin]
+      operationId: listUsers
+      summary: Users, newest first (never a password or its hash).
+      parameters:
+        - $ref: '#/components/parameters/Limit'
+        - $ref: '#/components/parameters/Cursor'
+      responses:
+        '200':
+          description: One page of users.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/AdminUserPage'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+    post:
+      tags: [admin]
+      operationId: createUser
+      summary: Add a user who logs in with a password.
+      parameters:
+        - $ref: '#/components/parameters/CsrfToken'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/UserCreate'}
+      responses:
+        '201':
+          description: Created.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/AdminUser'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409':
+          description: The username is taken (`field` is `/username`).
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+
+  /admin/users/{id}/revoke:
+    post:
+      tags: [admin]
+      operationId: revokeUser
+      summary: Revoke a user; their sessions end at once and they can no longer log in.
+      description: |
+        The user stays on record (and in the audit log). Refused with 409 for a user
+        already revoked, for yourself, and for the last admin user who is not revoked
+        (create another admin first).
+      parameters:
+        - $ref: '#/components/parameters/ResourceId'
+        - $ref: '#/components/parameters/CsrfToken'
+      responses:
+        '200':
+          description: The user, revoked.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/AdminUser'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+
+  /admin/tokens:
+    get:
+      tags: [admin]
+      operationId: listTokens
+      summary: Bearer tokens, newest first (never the token or its hash).
+      parameters:
+        - $ref: '#/components/parameters/Limit'
+        - $ref: '#/components/parameters/Cursor'
+      responses:
+        '200':
+          description: One page of tokens.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/AdminTokenPage'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+    post:
+      tags: [admin]
+      operationId: createToken
+      summary: Create a bearer token for a LIMS or a script; the token is in the answer only.
+      parameters:
+        - $ref: '#/components/parameters/CsrfToken'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/TokenCreate'}
+      responses:
+        '201':
+          description: Created; `secret` is the token, shown this once (only its hash is stored).
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/CreatedToken'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+
+  /admin/tokens/{id}/revoke:
+    post:
+      tags: [admin]
+      operationId: revokeToken
+      summary: Revoke a token; it is refused from the next request on.
+      parameters:
+        - $ref: '#/components/parameters/ResourceId'
+        - $ref: '#/components/parameters/CsrfToken'
+      responses:
+        '200':
+          description: The token, revoked.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/AdminToken'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+
+  /admin/webhooks:
+    get:
+      tags: [admin]
+      operationId: listWebhooks
+      summary: Webhooks, newest first (never their secrets).
+      parameters:
+        - $ref: '#/components/parameters/Limit'
+        - $ref: '#/components/parameters/Cursor'
+      responses:
+        '200':
+          description: One page of webhooks.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/WebhookPage'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+    post:
+      tags: [admin]
+      operationId: createWebhook
+      summary: Register a URL that receives events; the signing secret is in the answer only.
+      description: |
+        Only `http://` URLs: this build has no TLS library, so an `https://` URL is
+        refused with 400 (use a receiver on a network you trust, or an http proxy that
+        forwards to https). The messages are described under `webhooks` in this document.
+      parameters:
+        - $ref: '#/components/parameters/CsrfToken'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/WebhookCreate'}
+      responses:
+        '201':
+          description: Created; `secret` signs every message to it, shown this once.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/CreatedWebhook'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+
+  /admin/webhooks/{id}/revoke:
+    post:
+      tags: [admin]
+      operationId: revokeWebhook
+      summary: Revoke a webhook; nothing more is sent to it and its pending deliveries are cancelled.
+      parameters:
+        - $ref: '#/components/parameters/ResourceId'
+        - $ref: '#/components/parameters/CsrfToken'
+      responses:
+        '200':
+          description: The webhook, revoked.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Webhook'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+
+  /admin/webhooks/{id}/deliveries:
+    get:
+      tags: [admin]
+      operationId: listWebhookDeliveries
+      summary: Every delivery attempt to the webhook, newest first.
+      parameters:
+        - $ref: '#/components/parameters/ResourceId'
+        - $ref: '#/components/parameters/Limit'
+        - $ref: '#/components/parameters/Cursor'
+      responses:
+        '200':
+          description: One page of attempts.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/DeliveryPage'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+
+webhooks:
+  jobStateChanged:
+    post:
+      tags: [admin]
+      operationId: jobStateChanged
+      summary: A job entered another state (sent to every webhook receiving job.state_changed).
+      description: |
+        Sent when a job is first seen (created, or its first change after a server
+        start: then `previous_state` is null) and whenever its `state` changes; progress
+        alone sends nothing. Verify before trusting the body: recompute
+        `HMAC-SHA256(base64decode(secret without "whsec_"), webhook-id + "." +
+        webhook-timestamp + "." + raw body)`, compare its base64 with the part after
+        `v1,` in constant time, and refuse timestamps far from now (e.g. ±5 min).
+        `webhook-id` is the same on every attempt: use it to process a message once.
+        Answer 2xx within 15 s; anything else is retried.
+      parameters:
+        - name: webhook-id
+          in: header
+          required: true
+          description: The event's id, `job-<id>-rev-<revision>-state_changed`.
+          schema: {type: string}
+        - name: webhook-timestamp
+          in: header
+          required: true
+          description: The attempt's time, Unix seconds (new on each attempt).
+          schema: {type: integer}
+        - name: webhook-signature
+          in: header
+          required: true
+          description: '`v1,` followed by the base64 of the HMAC-SHA256.'
+          schema: {type: string}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/JobStateChangedEvent'}
+      responses:
+        '200':
+          description: Any 2xx status counts as delivered.
+
 components:
   securitySchemes:
     sessionCookie:
@@ -440,6 +710,21 @@ components:
       bearerFormat: nvc_ followed by 43 base64url characters (32 random bytes)
 
   parameters:
+    ResourceId:
+      name: id
+      in: path
+      required: true
+      description: A positive integer.
+      schema: {type: integer, format: int64, minimum: 1}
+    Limit:
+      name: limit
+      in: query
+      schema: {type: integer, minimum: 1, maximum: 500, default: 50}
+    Cursor:
+      name: cursor
+      in: query
+      description: The `next_cursor` of the previous page; omit for the first page.
+      schema: {type: string}
     JobId:
       name: id
       in: path
@@ -468,7 +753,7 @@ components:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
     Forbidden:
-      description: Role too low, CSRF token missing or wrong, or Origin does not match Host.
+      description: Role too low (the detail names the role needed), CSRF token missing or wrong, or Origin does not match Host.
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
@@ -478,7 +763,7 @@ components:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
     Conflict:
-      description: The resource is in a state that does not allow this.
+      description: The resource is in a state that does not allow this (already revoked, the last admin, yourself, a request still running).
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
@@ -554,6 +839,181 @@ components:
           properties:
             name: {type: string}
             role: {$ref: '#/components/schemas/Role'}
+
+    AdminUser:
+      type: object
+      required: [id, username, role, created_at, revoked, revoked_at]
+      properties:
+        id: {type: integer, format: int64}
+        username: {type: string}
+        role: {$ref: '#/components/schemas/Role'}
+        created_at: {type: [string, 'null'], format: date-time}
+        revoked: {type: boolean}
+        revoked_at: {type: [string, 'null'], format: date-time, description: null while not revoked.}
+
+    UserCreate:
+      type: object
+      required: [username, password, role]
+      additionalProperties: false
+      properties:
+        username: {type: string, minLength: 1, maxLength: 64, pattern: '^[A-Za-z0-9._-]+$'}
+        password:
+          type: string
+          minLength: 12
+          maxLength: 1024
+          format: password
+          description: Not the username. Stored as an Argon2id hash only.
+        role: {$ref: '#/components/schemas/Role'}
+
+    AdminUserPage:
+      type: object
+      required: [users, next_cursor]
+      properties:
+        users:
+          type: array
+          items: {$ref: '#/components/schemas/AdminUser'}
+        next_cursor: {type: [string, 'null']}
+
+    AdminToken:
+      type: object
+      required: [id, name, role, created_at, revoked, revoked_at]
+      properties:
+        id: {type: integer, format: int64}
+        name: {type: string, description: Who or what uses it.}
+        role: {$ref: '#/components/schemas/Role'}
+        created_at: {type: [string, 'null'], format: date-time}
+        revoked: {type: boolean}
+        revoked_at:
+          type: [string, 'null']
+          format: date-time
+          description: null while not revoked (and for tokens revoked before revocation times were kept).
+
+    CreatedToken:
+      allOf:
+        - $ref: '#/components/schemas/AdminToken'
+        - type: object
+          required: [secret]
+          properties:
+            secret: {type: string, description: 'The bearer token itself, nvc_… (shown this once).'}
+
+    TokenCreate:
+      type: object
+      required: [name, role]
+      additionalProperties: false
+      properties:
+        name: {type: string, minLength: 1, maxLength: 200}
+        role: {$ref: '#/components/schemas/Role'}
+
+    AdminTokenPage:
+      type: object
+      required: [tokens, next_cursor]
+      properties:
+        tokens:
+          type: array
+          items: {$ref: '#/components/schemas/AdminToken'}
+        next_cursor: {type: [string, 'null']}
+
+    WebhookEventType:
+      type: string
+      enum: [job.state_changed]
+
+    Webhook:
+      type: object
+      required: [id, url, description, events, created_by, created_at, revoked, revoked_at]
+      properties:
+        id: {type: integer, format: int64}
+        url: {type: string, examples: ['http://lims.lab:8081/hooks/navcal']}
+        description: {type: string}
+        events:
+          type: array
+          items: {$ref: '#/components/schemas/WebhookEventType'}
+        created_by: {type: string}
+        created_at: {type: [string, 'null'], format: date-time}
+        revoked: {type: boolean}
+        revoked_at: {type: [string, 'null'], format: date-time}
+
+    CreatedWebhook:
+      allOf:
+        - $ref: '#/components/schemas/Webhook'
+        - type: object
+          required: [secret]
+          properties:
+            secret:
+              type: string
+              pattern: '^whsec_[A-Za-z0-9+/]+=*$'
+              description: '"whsec_" + base64 of 32 random bytes; the HMAC key is the decoded bytes (shown this once).'
+
+    WebhookCreate:
+      type: object
+      required: [url]
+      additionalProperties: false
+      properties:
+        url:
+          type: string
+          maxLength: 2000
+          description: An absolute http:// URL (https:// is refused, see createWebhook); no user name, no fragment.
+        description: {type: string, maxLength: 500, default: ''}
+        events:
+          type: array
+          minItems: 1
+          uniqueItems: true
+          description: The event types to receive; every type when left out.
+          items: {$ref: '#/components/schemas/WebhookEventType'}
+
+    WebhookPage:
+      type: object
+      required: [webhooks, next_cursor]
+      properties:
+        webhooks:
+          type: array
+          items: {$ref: '#/components/schemas/Webhook'}
+        next_cursor: {type: [string, 'null']}
+
+    DeliveryAttempt:
+      type: object
+      description: One attempt to deliver one event to the webhook.
+      required: [id, delivery_id, event_id, event_type, attempt, attempted_at, outcome, http_status, error, duration_ms, next_attempt_at]
+      properties:
+        id: {type: integer, format: int64}
+        delivery_id: {type: integer, format: int64, description: The event's delivery to this webhook; its attempts share it.}
+        event_id: {type: string, description: The webhook-id header sent.}
+        event_type: {$ref: '#/components/schemas/WebhookEventType'}
+        attempt: {type: integer, minimum: 1}
+        attempted_at: {type: [string, 'null'], format: date-time}
+        outcome: {type: string, enum: [delivered, failed]}
+        http_status: {type: [integer, 'null'], description: The receiver's status; null when it never answered.}
+        error: {type: [string, 'null'], description: 'Why the attempt failed (network error, timeout, non-2xx status); null when delivered.'}
+        duration_ms: {type: integer, minimum: 0}
+        next_attempt_at:
+          type: [string, 'null']
+          format: date-time
+          description: When the next attempt is due after this failed one; null when delivered or given up.
+
+    DeliveryPage:
+      type: object
+      required: [deliveries, next_cursor]
+      properties:
+        deliveries:
+          type: array
+          items: {$ref: '#/components/schemas/DeliveryAttempt'}
+        next_cursor: {type: [string, 'null']}
+
+    JobStateChangedEvent:
+      type: object
+      required: [type, timestamp, data]
+      properties:
+        type: {type: string, const: job.state_changed}
+        timestamp: {type: string, format: date-time, description: When the change was seen (not when it was sent).}
+        data:
+          type: object
+          required: [job, previous_state]
+          properties:
+            job: {$ref: '#/components/schemas/Job'}
+            previous_state:
+              oneOf:
+                - $ref: '#/components/schemas/JobState'
+                - type: 'null'
+              description: null for a job first seen since the server started.
 
     JobState:
       type: string
