@@ -169,9 +169,10 @@ TEST_F(DispatcherTest, RetriesWithBackOffAndListsEveryAttempt) {
     EXPECT_EQ(r.body, got[0].body);
     EXPECT_TRUE(verifies(r, hook.secret));
   }
-  // Each retry waited at least its delay after the failure before it.
-  EXPECT_GE(got[1].at - got[0].at, 300ms);
-  EXPECT_GE(got[2].at - got[1].at, 600ms);
+  // Each retry waited at least its delay after the failure before it (less 2 ms:
+  // due times are whole milliseconds of the system clock).
+  EXPECT_GE(got[1].at - got[0].at, 298ms);
+  EXPECT_GE(got[2].at - got[1].at, 598ms);
 
   ASSERT_TRUE(wait_until([&] { return repo().attempts(hook.id, 10).size() == 3; }));
   const json page = deliveries_via_api(hook.id);
@@ -222,16 +223,18 @@ TEST_F(DispatcherTest, PendingDeliveriesSurviveARestart) {
   httptest::WebhookReceiver receiver({500, 200});
   const auto hook = add_webhook(receiver.url());
   {
-    wh::Dispatcher before(bench_->db, bench_->events, fast({0ms, 1500ms}));
+    wh::Dispatcher before(bench_->db, bench_->events, fast({0ms, 1h}));
     before.start();
     publish(bench_->events, job(900004, "analysing", 11));
     ASSERT_EQ(receiver.wait_for(1).size(), 1u);
     ASSERT_TRUE(wait_until([&] { return repo().attempts(hook.id, 10).size() == 1; }));
     before.stop();
   }
-  EXPECT_EQ(receiver.received().size(), 1u) << "stopped before the retry was due";
+  // The hour passes while the server is down.
+  ASSERT_EQ(repo().due(std::numeric_limits<std::int64_t>::max(), 10).size(), 1u) << "still pending";
+  bench_->db->exec("UPDATE webhook_deliveries SET next_attempt_at_ms = next_attempt_at_ms - 3600000");
   const auto reopened = db::Database::open(bench_->db->path());
-  wh::Dispatcher after(reopened, bench_->events, fast({0ms, 1500ms}));
+  wh::Dispatcher after(reopened, bench_->events, fast({0ms, 1h}));
   after.start();
   const auto got = receiver.wait_for(2);
   ASSERT_EQ(got.size(), 2u);
@@ -271,7 +274,9 @@ TEST_F(DispatcherTest, AnAttemptCutShortByStopIsSentAgainAtTheNextStart) {
 }
 
 // End to end: a real job on the virtual station, its state changes as the
-// engine publishes them.
+// engine publishes them. The first one seen may already be `running` (the
+// runner can take the job before its creation is published): each message
+// names the state before it, so the chain is checked, not the first state.
 TEST_F(DispatcherTest, ARealJobsStateChangesReachTheReceiver) {
   httptest::WebhookReceiver receiver({200});
   const auto hook = add_webhook(receiver.url());
@@ -282,18 +287,20 @@ TEST_F(DispatcherTest, ARealJobsStateChangesReachTheReceiver) {
   const auto got = receiver.wait_for(2);
   bench_->service->cancel(id, "lims");
   ASSERT_GE(got.size(), 2u);
-  const json first = json::parse(got[0].body);
-  EXPECT_EQ(first["data"]["job"]["id"], id);
-  EXPECT_EQ(first["data"]["job"]["state"], "queued");
-  EXPECT_TRUE(first["data"]["previous_state"].is_null());
-  const json second = json::parse(got[1].body);
-  EXPECT_EQ(second["data"]["job"]["id"], id);
-  EXPECT_EQ(second["data"]["previous_state"], "queued");
-  EXPECT_NE(second["data"]["job"]["state"], "queued");
-  // The job in the payload is the job as GET /api/v1/jobs/{id} gave it then.
+  json previous = nullptr;
+  for (std::size_t i = 0; i < 2; ++i) {
+    const json m = json::parse(got[i].body);
+    EXPECT_EQ(m["type"], "job.state_changed");
+    EXPECT_EQ(m["data"]["job"]["id"], id);
+    EXPECT_EQ(m["data"]["previous_state"], previous) << "message " << i << ": " << m;
+    EXPECT_NE(m["data"]["job"]["state"], previous) << "a change of state";
+    EXPECT_TRUE(verifies(got[i], hook.secret));
+    previous = m["data"]["job"]["state"];
+  }
+  // The job in the payload is the job as GET /api/v1/jobs/{id} gives it.
+  const json first = json::parse(got[0].body)["data"]["job"];
   const json now = bench_->service->get(id);
   for (const char* key : {"id", "station", "items", "params", "created_by", "created_at", "priority", "deviations"})
-    EXPECT_EQ(first["data"]["job"][key], now[key]) << key;
-  EXPECT_TRUE(verifies(got[0], hook.secret));
-  EXPECT_TRUE(verifies(got[1], hook.secret));
+    EXPECT_EQ(first[key], now[key]) << key;
+  for (auto it = now.begin(); it != now.end(); ++it) EXPECT_TRUE(first.contains(it.key())) << it.key();
 }
