@@ -3,7 +3,8 @@
 // shared_state that knows every live session for an orderly shutdown. Each session
 // runs on its own strand (the socket is accepted on one) and keeps itself alive by the
 // shared_from_this() bound into each pending operation. Request handling is
-// Router::handle, a plain function. This is the only file that includes Beast.
+// Router::handle, a plain function. Besides the webhooks' HTTP client
+// (src/webhooks/http_post.cpp), this is the only file that includes Beast.
 #include "navcal/server/server.hpp"
 
 #include <spdlog/spdlog.h>

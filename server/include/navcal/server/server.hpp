@@ -1,7 +1,8 @@
 #pragma once
 // The HTTP/WebSocket server: one listener, an HTTP session per connection, a
 // WebSocket session per /api/v1/ws client, all on `threads` io threads.
-// Beast/Asio live only in server/src/http/.
+// Beast/Asio live only in server/src/http/server.cpp (and, for the webhooks' HTTP
+// client, server/src/webhooks/http_post.cpp).
 #include <memory>
 #include <string>
 
