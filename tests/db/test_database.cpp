@@ -6,8 +6,21 @@ namespace {
 
 class DatabaseTest : public DbTest {
  protected:
+  /// Takes a file of this build back to v4 as the release before v5 wrote it:
+  /// no user revocation, no webhooks, no stored Idempotency-Keys.
+  void take_back_to_v4() {
+    db->exec("DROP TABLE idempotency_keys");
+    db->exec("DROP TABLE webhook_attempts");  // its triggers and index go with it
+    db->exec("DROP TABLE webhook_deliveries");
+    db->exec("DROP TABLE webhooks");
+    db->exec("ALTER TABLE users DROP COLUMN revoked");
+    db->exec("ALTER TABLE users DROP COLUMN revoked_at_ms");
+    db->exec("ALTER TABLE tokens DROP COLUMN revoked_at_ms");
+    db->exec("DELETE FROM schema_migrations WHERE version = 5");
+  }
   /// Takes the file back to schema v2 as that release wrote it.
   void take_back_to_v2() {
+    take_back_to_v4();
     db->exec("DROP TABLE standards");
     db->exec("DROP TABLE terminals");
     db->exec("DROP TABLE customers");
@@ -30,9 +43,10 @@ TEST_F(DatabaseTest, FileDatabaseRunsInWalModeWithSynchronousFull) {
 
 TEST_F(DatabaseTest, NewFileIsAtTheLatestSchemaVersion) {
   EXPECT_EQ(db->schema_version(), Database::latest_schema_version());
-  EXPECT_EQ(db->schema_version(), 4);
+  EXPECT_EQ(db->schema_version(), 5);
   for (const char* table : {"jobs", "job_steps", "imu_blocks", "results", "users", "tokens", "sessions", "settings",
-                            "audit_log", "schema_migrations", "prompts", "customers", "terminals", "standards"}) {
+                            "audit_log", "schema_migrations", "prompts", "customers", "terminals", "standards",
+                            "webhooks", "webhook_deliveries", "webhook_attempts", "idempotency_keys"}) {
     auto st = db->prepare("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = ?");
     st.bind(1, table);
     ASSERT_TRUE(st.step());
@@ -101,6 +115,50 @@ TEST_F(DatabaseTest, VersionTwoFileIsMigratedKeepingItsResults) {
   PromptRepository prompts(db);
   prompts.ask(prompt_row(job, "appearance.case", "Case intact?"));
   EXPECT_TRUE(prompts.answer(job, "appearance.case", "pass", "", "alice"));
+}
+
+// A database of v4 (users that cannot be revoked, no webhooks) opened by this
+// one: v5 is applied once; every user, token, session and job is kept, nobody
+// is revoked by it, and the new tables work.
+TEST_F(DatabaseTest, VersionFourFileIsMigratedKeepingItsUsersAndTokens) {
+  AuthRepository auth(db);
+  const auto alice = auth.add_user("alice", "hash-a", "admin");
+  const auto live_token = auth.add_token("lims", "operator", "hash-live");
+  const auto old_token = auth.add_token("old", "reviewer", "hash-old");
+  auth.revoke_token(old_token);
+  auth.add_session({"sess", alice, "csrf", std::numeric_limits<std::int64_t>::max()});
+  const auto job = JobRepository(db).create("st1", "{}", "alice", 3);
+  take_back_to_v4();
+  // The v4 release goes on writing rows without the new columns.
+  db->exec("INSERT INTO users (username, password_hash, role, created_at_ms) VALUES ('bob', 'hash-b', 'operator', 7)");
+  ASSERT_EQ(db->schema_version(), 4);
+
+  reopen();
+  EXPECT_EQ(db->schema_version(), 5);
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations WHERE version = 5"), 1);
+  AuthRepository after(db);
+  const auto a = after.user_by_id(alice);
+  ASSERT_TRUE(a.has_value());
+  EXPECT_EQ(a->password_hash, "hash-a");
+  EXPECT_FALSE(a->revoked);
+  EXPECT_EQ(a->revoked_at_ms, 0);
+  const auto b = after.user_by_name("bob");
+  ASSERT_TRUE(b.has_value());
+  EXPECT_EQ(b->created_at_ms, 7);
+  EXPECT_FALSE(b->revoked);
+  EXPECT_FALSE(after.token_by_hash("hash-live")->revoked);
+  EXPECT_EQ(after.token_by_id(live_token)->name, "lims");
+  EXPECT_TRUE(after.token_by_hash("hash-old")->revoked) << "a revocation made before v5 stands";
+  EXPECT_EQ(after.token_by_hash("hash-old")->revoked_at_ms, 0) << "its time was not kept then";
+  EXPECT_TRUE(after.session("sess", 0).has_value());
+  EXPECT_EQ(JobRepository(db).get(job)->priority, 3);
+  // The new parts work on the migrated file.
+  EXPECT_EQ(after.revoke_user(b->id), AuthRepository::UserRevocation::revoked);
+  EXPECT_EQ(after.revoke_user(alice), AuthRepository::UserRevocation::last_admin);
+  for (const char* table : {"webhooks", "webhook_deliveries", "webhook_attempts", "idempotency_keys"})
+    EXPECT_EQ(scalar(*db, std::string("SELECT COUNT(*) FROM ") + table), 0) << table;
+  reopen();
+  EXPECT_EQ(scalar(*db, "SELECT COUNT(*) FROM schema_migrations"), 5) << "applied once";
 }
 
 TEST_F(DatabaseTest, FileFromANewerSchemaIsRefused) {
