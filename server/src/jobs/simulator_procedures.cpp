@@ -21,6 +21,9 @@ GpsTimeNs ns_from_s(double s) { return static_cast<GpsTimeNs>(std::llround(s * 1
 /// check, never a duration; longer than on the table, as the terminal may
 /// pause its output while it restarts its filter.
 constexpr auto kSilence = std::chrono::seconds(10);
+/// How long after the joint simulation the cut may wait for an aided solution
+/// [s of scenario time]; the scenario runs this much longer than the holds.
+constexpr double kCutGrace_s = 60;
 
 struct SimRun {
   Item item = Item::Velocity;
@@ -97,16 +100,22 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
   core::NavSolution last_solution = core::NavSolution::None;
   auto nav_wall = Clock::now(), truth_wall = Clock::now();
   std::optional<GpsTimeNs> cut_ns;
+  GpsTimeNs sim_now = start;
+  auto sim_polled = Clock::now() - std::chrono::seconds(1);
   for (;;) {
     ctx.check_continue();
+    // Bounded per pass: at high virtual speed the simulator refills its queue
+    // as fast as it is drained, and the cut below must not wait for it.
     bool any_truth = false;
-    while (auto e = sim.next_truth(std::chrono::milliseconds(0))) {
+    for (int k = 0; k < 4000; ++k) {
+      auto e = sim.next_truth(std::chrono::milliseconds(0));
+      if (!e) break;
       truth.add(*e);
       last_truth = e->t;
       any_truth = true;
     }
     if (any_truth) truth_wall = Clock::now();
-    for (int k = 0; k < 64; ++k) {
+    for (int k = 0; k < 4000; ++k) {
       auto n = term.next_nav(std::chrono::milliseconds(k == 0 && !any_truth ? 20 : 0));
       if (!n) break;
       nav.add(*n);
@@ -114,14 +123,22 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
       last_solution = n->solution;
       nav_wall = Clock::now();
     }
-    if (r.cut_after_s && !cut_ns && last_truth >= start + ns_from_s(*r.cut_after_s) && aided(last_solution)) {
-      sim.set_signal("ALL", false);  // §7.2.8: every GNSS signal cut
-      cut_ns = sim.time();
-      progress(std::clamp(core::seconds_between(start, last_truth) / r.scenario_s, 0.0, 1.0), what + ": GNSS cut");
+    if (r.cut_after_s && !cut_ns) {
+      // The cut goes by the simulator's own clock (its truth output may lag it).
+      if (Clock::now() - sim_polled >= std::chrono::milliseconds(2)) {
+        sim_now = sim.time();
+        sim_polled = Clock::now();
+      }
+      if (sim_now >= start + ns_from_s(*r.cut_after_s) && aided(last_solution)) {
+        sim.set_signal("ALL", false);  // §7.2.8: every GNSS signal cut
+        cut_ns = sim.time();
+        progress(std::clamp(core::seconds_between(start, last_truth) / r.scenario_s, 0.0, 1.0), what + ": GNSS cut");
+      } else if (sim_now >= start + ns_from_s(*r.cut_after_s + kCutGrace_s)) {
+        throw drivers::DeviceError(term.name(), "no aided solution in the " + json(kCutGrace_s).dump() + " s after " +
+                                                    json(*r.cut_after_s).dump() +
+                                                    " s of joint simulation: the GNSS cut of §7.2.8 needs one");
+      }
     }
-    if (r.cut_after_s && !cut_ns && last_truth >= start + ns_from_s(*r.cut_after_s + 25))
-      throw drivers::DeviceError(term.name(), "no aided solution in the 25 s after " + json(*r.cut_after_s).dump() +
-                                                  " s of joint simulation: the GNSS cut of §7.2.8 needs one");
     const double f = std::clamp(core::seconds_between(start, last_truth) / r.scenario_s, 0.0, 1.0);
     progress(f, what + (last_truth < t_window ? ": waiting for the recording window" : ": recording"));
     if (last_truth >= t_end && last_nav >= t_end - core::kNsPerSecond) break;
@@ -205,7 +222,7 @@ double planned_simulator_s(Item item, const JobRequest& req) {
     case Item::Position: return runs(req.position);
     case Item::Attitude: return attitude_shares_position_runs(req) ? 0.0 : runs(req.attitude);
     case Item::OutageHold:
-      return req.outage_hold.aided_s + *std::max_element(req.outage_hold.after_s.begin(), req.outage_hold.after_s.end()) + 10.0;
+      return req.outage_hold.aided_s + kCutGrace_s + *std::max_element(req.outage_hold.after_s.begin(), req.outage_hold.after_s.end()) + 5.0;
     default: return 0.0;
   }
 }
@@ -233,7 +250,7 @@ void run_outage_hold(ProcedureContext& ctx, const JobRequest& req, const core::I
   r.record_s = longest + 1.0;
   r.output_rate_hz = p.output_rate_hz;
   r.cut_after_s = p.aided_s;
-  r.scenario_s = p.aided_s + longest + 30.0;
+  r.scenario_s = p.aided_s + kCutGrace_s + longest + 5.0;
   simulator_run_phase(ctx, req, imu, r, progress);
 }
 
