@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# A whole first calibration at the specification's durations (every item with
+# its defaults: about 6.5 h of device time) on one virtual station, through the
+# REST API as a LIMS drives it (the checklist answered as a client). Target: at
+# most 90 s of wall time on two cores, i.e. at least 250x real time, every raw
+# sample stored. Prints the device time of the record, the wall time, the
+# ratio, and the sample counts of every stream.
+#   bash bench/first_calibration.sh [path/to/navcal [virtual speed (default 400)]]
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+navcal="${1:-$here/build/release/app/navcal}"
+speed="${2:-400}"
+[ -x "$navcal" ] || { echo "no navcal at $navcal; build it: cmake --preset release && cmake --build --preset release" >&2; exit 2; }
+command -v python3 > /dev/null || { echo "needs python3 for the client" >&2; exit 2; }
+dir="$(mktemp -d)"
+log="$dir/serve.log"
+pid=""
+cleanup() { [ -n "$pid" ] && kill "$pid" 2> /dev/null && wait "$pid" 2> /dev/null; rm -rf "$dir"; }
+trap cleanup EXIT
+token=$("$navcal" token create --data-dir "$dir/data" --role operator | head -n1)
+"$navcal" serve --listen 127.0.0.1:0 --data-dir "$dir/data" --virtual-speed "$speed" > "$log" 2>&1 &
+pid=$!
+for _ in $(seq 100); do grep -q 'listening on' "$log" && break; sleep 0.1; done
+port=$(sed -n 's/.*listening on http:\/\/127\.0\.0\.1:\([0-9]*\).*/\1/p' "$log" | head -n1)
+[ -n "$port" ] || { cat "$log" >&2; exit 1; }
+python3 - "$port" "$token" "$speed" <<'PY'
+import json, sys, time, urllib.request
+port, token, speed = sys.argv[1], sys.argv[2], float(sys.argv[3])
+base = f"http://127.0.0.1:{port}/api/v1"
+def call(method, path, body=None):
+    req = urllib.request.Request(base + path, method=method, data=None if body is None else json.dumps(body).encode(),
+                                 headers={"Authorization": "Bearer " + token, "Content-Type": "application/json"})
+    with urllib.request.urlopen(req) as r:
+        return json.loads(r.read() or b"null")
+t0 = time.monotonic()
+job = call("POST", "/jobs", {"station": "virtual-1", "kind": "first"})
+jid = job["id"]
+last = ""
+while True:
+    j = call("GET", f"/jobs/{jid}")
+    if j["state"] == "awaiting_operator":
+        for p in call("GET", f"/jobs/{jid}/prompts")["prompts"]:
+            if not p["answered"]:
+                call("POST", f"/jobs/{jid}/prompts/{p['id']}", {"answer": "pass"})
+    if j["state"] in ("done", "failed", "cancelled", "interrupted"):
+        break
+    if j["message"] != last and time.monotonic() - t0 > 0:
+        last = j["message"]
+    time.sleep(0.2)
+wall = time.monotonic() - t0
+if j["state"] != "done":
+    print(f"the job ended {j['state']}: {j['message']}", file=sys.stderr)
+    sys.exit(1)
+steps = call("GET", f"/jobs/{jid}/steps")["steps"]
+first = min(s["t_start_ns"] for s in steps if s["kind"] != "prompt")
+lastt = max(s["t_end_ns"] for s in steps if s["kind"] != "prompt")
+device_s = (lastt - first) * 1e-9
+streams = call("GET", f"/jobs/{jid}/streams")["streams"]
+print(f"first calibration at the specification's durations, virtual speed {speed:g}x: "
+      f"{device_s / 3600:.2f} h of device time in {wall:.1f} s wall = {device_s / wall:.0f}x real time "
+      f"(target >= 250x, <= 90 s)")
+for s in streams:
+    print(f"  {s['name']}: {s['count']} stored")
+print(f"  {len(call('GET', f'/jobs/{jid}/results')['results'])} results")
+PY
