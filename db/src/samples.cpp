@@ -188,6 +188,18 @@ void decode_events_into(std::span<const std::uint8_t> payload, std::int64_t n_st
   if (at != payload.size()) throw DbError(where + " is damaged: bytes after its last event");
 }
 
+/// Calls f(payload, n, block id) for each block of the stream whose span meets
+/// [t0, t1], in stored order: the blocks' spans select the candidates, the
+/// decoder then filters sample by sample.
+template <class F>
+void each_block_in(Database& db, std::int64_t job_id, const std::string& stream, core::GpsTimeNs t0, core::GpsTimeNs t1, F f) {
+  auto st = db.prepare(
+      "SELECT id, n, payload FROM imu_blocks"
+      " WHERE job_id = ? AND stream = ? AND t_max_ns >= ? AND t_min_ns <= ? ORDER BY seq");
+  st.bind(1, job_id).bind(2, stream).bind(3, t0).bind(4, t1);
+  while (st.step()) f(st.col_blob_view(2), st.col_int(1), st.col_int(0));
+}
+
 }  // namespace
 
 std::int64_t SampleStore::append_imu(std::int64_t job_id, const std::string& stream,
@@ -233,12 +245,9 @@ std::vector<core::ImuSample> SampleStore::read_imu(std::int64_t job_id, const st
   std::vector<core::ImuSample> out;
   if (t1 < t0) return out;
   detail::with_purpose("reading IMU samples of job " + std::to_string(job_id) + " stream '" + stream + "'", [&] {
-    // The blocks' spans select candidate blocks; samples are then filtered one by one.
-    auto st = db_->prepare(
-        "SELECT id, n, payload FROM imu_blocks"
-        " WHERE job_id = ? AND stream = ? AND t_max_ns >= ? AND t_min_ns <= ? ORDER BY seq");
-    st.bind(1, job_id).bind(2, stream).bind(3, t0).bind(4, t1);
-    while (st.step()) decode_into(st.col_blob_view(2), st.col_int(1), st.col_int(0), t0, t1, out);
+    each_block_in(*db_, job_id, stream, t0, t1, [&](std::span<const std::uint8_t> payload, std::int64_t n, std::int64_t id) {
+      decode_into(payload, n, id, t0, t1, out);
+    });
   });
   return out;
 }
@@ -258,11 +267,9 @@ std::vector<core::NavEpoch> SampleStore::read_nav(std::int64_t job_id, const std
   std::vector<core::NavEpoch> out;
   if (t1 < t0) return out;
   detail::with_purpose("reading navigation epochs of job " + std::to_string(job_id) + " stream '" + stream + "'", [&] {
-    auto st = db_->prepare(
-        "SELECT id, n, payload FROM imu_blocks"
-        " WHERE job_id = ? AND stream = ? AND t_max_ns >= ? AND t_min_ns <= ? ORDER BY seq");
-    st.bind(1, job_id).bind(2, stream).bind(3, t0).bind(4, t1);
-    while (st.step()) decode_nav_into(st.col_blob_view(2), st.col_int(1), st.col_int(0), t0, t1, out);
+    each_block_in(*db_, job_id, stream, t0, t1, [&](std::span<const std::uint8_t> payload, std::int64_t n, std::int64_t id) {
+      decode_nav_into(payload, n, id, t0, t1, out);
+    });
   });
   return out;
 }

@@ -24,6 +24,7 @@
 #include "navcal/server/jobs/procedure.hpp"
 #include "navcal/server/jobs/record_export.hpp"
 #include "navcal/server/jobs/registers.hpp"
+#include "navcal/server/jobs/pagination.hpp"
 #include "navcal/server/jobs/simulator_procedures.hpp"
 #include "navcal/server/jobs/station.hpp"
 #include "navcal/server/jobs/table_procedures.hpp"
@@ -522,17 +523,7 @@ nlohmann::json JobService::get(std::int64_t id) const {
 }
 
 nlohmann::json JobService::list(int limit, const std::string& cursor) const {
-  if (limit < 1 || limit > 500) throw ApiError(400, "Invalid query", "limit must be within 1…500", "limit");
-  std::int64_t before = 0;
-  if (!cursor.empty()) {
-    try {
-      std::size_t used = 0;
-      before = std::stoll(cursor, &used);
-      if (used != cursor.size() || before <= 0) throw std::invalid_argument("cursor");
-    } catch (const std::exception&) {
-      throw ApiError(400, "Invalid query", "cursor must be a value returned as next_cursor", "cursor");
-    }
-  }
+  const std::int64_t before = page_start(limit, cursor);
   auto rows = impl_->jobs.list(limit + 1, before);
   json out = {{"jobs", json::array()}, {"next_cursor", nullptr}};
   for (std::size_t i = 0; i < rows.size() && i < static_cast<std::size_t>(limit); ++i) out["jobs"].push_back(job_json(rows[i]));

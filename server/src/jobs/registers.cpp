@@ -1,4 +1,5 @@
 #include "navcal/server/jobs/registers.hpp"
+#include "navcal/server/jobs/pagination.hpp"
 
 #include <cmath>
 #include <ctime>
@@ -179,17 +180,7 @@ json Registers::get(const std::string& reg, std::int64_t id) const {
 }
 
 json Registers::list(const std::string& reg, int limit, const std::string& cursor) const {
-  if (limit < 1 || limit > 500) throw ApiError(400, "Invalid query", "limit must be within 1…500", "limit");
-  std::int64_t before = 0;
-  if (!cursor.empty()) {
-    try {
-      std::size_t used = 0;
-      before = std::stoll(cursor, &used);
-      if (used != cursor.size() || before <= 0) throw std::invalid_argument("cursor");
-    } catch (const std::exception&) {
-      throw ApiError(400, "Invalid query", "cursor must be a value returned as next_cursor", "cursor");
-    }
-  }
+  const std::int64_t before = page_start(limit, cursor);
   json items = json::array();
   std::vector<std::int64_t> ids;
   if (reg == "customers")
