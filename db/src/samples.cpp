@@ -30,26 +30,42 @@ std::uint64_t get_u64(const std::uint8_t* p) {
   return v;
 }
 
+/// Writes a columnar payload: the format byte, then each column for every row.
+template <class Row>
+class ColumnWriter {
+ public:
+  ColumnWriter(std::span<const Row> rows, std::uint8_t format, std::size_t columns)
+      : rows_(rows), out_(1 + 8 * columns * rows.size()) {
+    out_[0] = format;
+    col_ = out_.data() + 1;
+  }
+  template <class Get>
+  void ints(Get get) {
+    for (std::size_t i = 0; i < rows_.size(); ++i) put_u64(col_ + 8 * i, static_cast<std::uint64_t>(static_cast<std::int64_t>(get(rows_[i]))));
+    col_ += 8 * rows_.size();
+  }
+  template <class Get>
+  void doubles(Get get) {
+    for (std::size_t i = 0; i < rows_.size(); ++i) put_u64(col_ + 8 * i, std::bit_cast<std::uint64_t>(static_cast<double>(get(rows_[i]))));
+    col_ += 8 * rows_.size();
+  }
+  std::vector<std::uint8_t> take() { return std::move(out_); }
+
+ private:
+  std::span<const Row> rows_;
+  std::vector<std::uint8_t> out_;
+  std::uint8_t* col_ = nullptr;
+};
+
 std::vector<std::uint8_t> encode(std::span<const core::ImuSample> block) {
-  const std::size_t n = block.size();
-  std::vector<std::uint8_t> out(1 + kBytesPerSample * n);
-  out[0] = kPayloadFormat;
-  std::uint8_t* col = out.data() + 1;
-  auto put_int_column = [&](auto get) {
-    for (std::size_t i = 0; i < n; ++i) put_u64(col + 8 * i, static_cast<std::uint64_t>(get(block[i])));
-    col += 8 * n;
-  };
-  auto put_double_column = [&](auto get) {
-    for (std::size_t i = 0; i < n; ++i) put_u64(col + 8 * i, std::bit_cast<std::uint64_t>(static_cast<double>(get(block[i]))));
-    col += 8 * n;
-  };
-  put_int_column([](const core::ImuSample& s) { return s.device_time_ns; });
-  put_int_column([](const core::ImuSample& s) { return s.host_steady_ns; });
-  put_int_column([](const core::ImuSample& s) { return s.host_system_ns; });
-  for (int a = 0; a < 3; ++a) put_double_column([a](const core::ImuSample& s) { return s.gyro_radps[a]; });
-  for (int a = 0; a < 3; ++a) put_double_column([a](const core::ImuSample& s) { return s.accel_mps2[a]; });
-  put_double_column([](const core::ImuSample& s) { return s.temperature_c; });
-  return out;
+  ColumnWriter<core::ImuSample> w(block, kPayloadFormat, kColumns);
+  w.ints([](const core::ImuSample& s) { return s.device_time_ns; });
+  w.ints([](const core::ImuSample& s) { return s.host_steady_ns; });
+  w.ints([](const core::ImuSample& s) { return s.host_system_ns; });
+  for (int a = 0; a < 3; ++a) w.doubles([a](const core::ImuSample& s) { return s.gyro_radps[a]; });
+  for (int a = 0; a < 3; ++a) w.doubles([a](const core::ImuSample& s) { return s.accel_mps2[a]; });
+  w.doubles([](const core::ImuSample& s) { return s.temperature_c; });
+  return w.take();
 }
 
 /// Reads a stored block, keeping the samples whose device time is in [t0, t1].
@@ -87,32 +103,21 @@ void decode_into(std::span<const std::uint8_t> payload, std::int64_t n_stored, s
 }
 
 std::vector<std::uint8_t> encode_nav(std::span<const core::NavEpoch> block) {
-  const std::size_t n = block.size();
-  std::vector<std::uint8_t> out(1 + kBytesPerEpoch * n);
-  out[0] = kNavPayloadFormat;
-  std::uint8_t* col = out.data() + 1;
-  auto put_int_column = [&](auto get) {
-    for (std::size_t i = 0; i < n; ++i) put_u64(col + 8 * i, static_cast<std::uint64_t>(static_cast<std::int64_t>(get(block[i]))));
-    col += 8 * n;
-  };
-  auto put_double_column = [&](auto get) {
-    for (std::size_t i = 0; i < n; ++i) put_u64(col + 8 * i, std::bit_cast<std::uint64_t>(static_cast<double>(get(block[i]))));
-    col += 8 * n;
-  };
-  put_int_column([](const core::NavEpoch& e) { return e.t; });
-  put_int_column([](const core::NavEpoch& e) { return e.host_steady_ns; });
-  put_int_column([](const core::NavEpoch& e) { return e.host_system_ns; });
-  put_double_column([](const core::NavEpoch& e) { return e.lat_rad; });
-  put_double_column([](const core::NavEpoch& e) { return e.lon_rad; });
-  put_double_column([](const core::NavEpoch& e) { return e.height_m; });
-  for (int a = 0; a < 3; ++a) put_double_column([a](const core::NavEpoch& e) { return e.v_enu_mps[a]; });
-  put_double_column([](const core::NavEpoch& e) { return e.heading_rad; });
-  put_double_column([](const core::NavEpoch& e) { return e.pitch_rad; });
-  put_double_column([](const core::NavEpoch& e) { return e.roll_rad; });
-  put_double_column([](const core::NavEpoch& e) { return e.pdop; });
-  put_int_column([](const core::NavEpoch& e) { return e.satellites; });
-  put_int_column([](const core::NavEpoch& e) { return static_cast<std::int64_t>(e.solution); });
-  return out;
+  ColumnWriter<core::NavEpoch> w(block, kNavPayloadFormat, kNavColumns);
+  w.ints([](const core::NavEpoch& e) { return e.t; });
+  w.ints([](const core::NavEpoch& e) { return e.host_steady_ns; });
+  w.ints([](const core::NavEpoch& e) { return e.host_system_ns; });
+  w.doubles([](const core::NavEpoch& e) { return e.lat_rad; });
+  w.doubles([](const core::NavEpoch& e) { return e.lon_rad; });
+  w.doubles([](const core::NavEpoch& e) { return e.height_m; });
+  for (int a = 0; a < 3; ++a) w.doubles([a](const core::NavEpoch& e) { return e.v_enu_mps[a]; });
+  w.doubles([](const core::NavEpoch& e) { return e.heading_rad; });
+  w.doubles([](const core::NavEpoch& e) { return e.pitch_rad; });
+  w.doubles([](const core::NavEpoch& e) { return e.roll_rad; });
+  w.doubles([](const core::NavEpoch& e) { return e.pdop; });
+  w.ints([](const core::NavEpoch& e) { return e.satellites; });
+  w.ints([](const core::NavEpoch& e) { return static_cast<std::int64_t>(e.solution); });
+  return w.take();
 }
 
 void decode_nav_into(std::span<const std::uint8_t> payload, std::int64_t n_stored, std::int64_t block_id,
