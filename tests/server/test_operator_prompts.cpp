@@ -79,7 +79,9 @@ TEST(OperatorPrompts, AppearanceWaitsForEveryAnswerAndResultsComeFromTheRecord) 
   {
     std::lock_guard lk(m);
     EXPECT_EQ(prompt_events.size(), 6u) << "a WebSocket prompt message per line";
-    if (!prompt_events.empty()) EXPECT_EQ(prompt_events.front()["job_id"], id);
+    if (!prompt_events.empty()) {
+      EXPECT_EQ(prompt_events.front()["job_id"], id);
+    }
   }
 
   const json results = b.service->results(id)["results"];

@@ -266,11 +266,15 @@ TEST(TableItems, BiasStabilityFromAStaticRecord) {
   for (const json results = b.service->results(id)["results"]; const auto& r : results) {
     const std::string q = r["quantity"];
     ++seen[q];
-    if (q == "gyro_bias_stability_dph")
+    if (q == "gyro_bias_stability_dph") {
       EXPECT_NEAR(r["value"].get<double>(), bs_truth_dph, 1.5 * r["U"].get<double>()) << r.dump();
-    if (q == "angle_random_walk_dpsh")
+    }
+    if (q == "angle_random_walk_dpsh") {
       EXPECT_NEAR(r["value"].get<double>(), arw_dpsh, 1.5 * r["U"].get<double>()) << r.dump();
-    if (q == "accel_bias_stability_mps2") EXPECT_GE(r["value"].get<double>(), 0.0);
+    }
+    if (q == "accel_bias_stability_mps2") {
+      EXPECT_GE(r["value"].get<double>(), 0.0);
+    }
   }
   EXPECT_EQ(seen["gyro_bias_stability_dph"], 3);
   EXPECT_EQ(seen["accel_bias_stability_mps2"], 3);
