@@ -299,17 +299,18 @@ struct JobService::Impl {
       samples.append_events(job.id, stream, std::span(&ev, 1));
     };
     auto ask = [&](const Prompt& p) -> PromptAnswer {
+      if (auto row = prompts.get(job.id, p.id); row && row->answered) return {row->answer, row->remark, row->answered_by};
+      // The job waits before the prompt is visible: whoever sees an open prompt sees the job awaiting its answer.
+      if (!jobs.transition(job.id, current, "awaiting_operator", "waiting for the operator: " + p.text))
+        throw std::runtime_error("the job left '" + current + "' while its station held it");
+      current = "awaiting_operator";
       db::PromptRow asked;
       asked.job_id = job.id;
       asked.id = p.id;
       asked.text = p.text;
       asked.choices_json = json(p.choices).dump();
       prompts.ask(asked);
-      if (auto row = prompts.get(job.id, p.id); row && row->answered) return {row->answer, row->remark, row->answered_by};
       record_event("operator", {{"kind", "prompt"}, {"id", p.id}, {"text", p.text}, {"choices", p.choices}});
-      if (!jobs.transition(job.id, current, "awaiting_operator", "waiting for the operator: " + p.text))
-        throw std::runtime_error("the job left '" + current + "' while its station held it");
-      current = "awaiting_operator";
       publish_job(job.id);
       events.publish(json{{"type", "prompt"}, {"station", st.id}, {"job_id", job.id},
                           {"prompt", {{"id", p.id}, {"text", p.text}, {"choices", p.choices}, {"answered", false}}}}
