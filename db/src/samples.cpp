@@ -16,9 +16,7 @@ constexpr std::uint8_t kPayloadFormat = 1;
 constexpr std::uint8_t kNavPayloadFormat = 2;
 constexpr std::uint8_t kEventPayloadFormat = 3;
 constexpr std::size_t kNavColumns = 15;  // 3 time tags, lat, lon, h, v E/N/U, heading, pitch, roll, pdop, satellites, solution
-constexpr std::size_t kBytesPerEpoch = kNavColumns * 8;
 constexpr std::size_t kColumns = 10;  // 3 time tags, gyro x/y/z, accel x/y/z, temperature
-constexpr std::size_t kBytesPerSample = kColumns * 8;
 
 void put_u64(std::uint8_t* p, std::uint64_t v) {
   for (int k = 0; k < 8; ++k) p[k] = static_cast<std::uint8_t>(v >> (8 * k));
@@ -68,6 +66,23 @@ std::vector<std::uint8_t> encode(std::span<const core::ImuSample> block) {
   return w.take();
 }
 
+/// Reads a columnar payload of n rows (after its format byte, checked by the
+/// caller): DbError naming the block when its size does not fit n rows.
+struct ColumnReader {
+  ColumnReader(std::span<const std::uint8_t> payload, std::int64_t n_stored, std::size_t columns, const std::string& where,
+               const char* rows)
+      : n(static_cast<std::size_t>(n_stored)), base(payload.data() + 1) {
+    const std::size_t bytes = 8 * columns;
+    if ((payload.size() - 1) % bytes != 0 || (payload.size() - 1) / bytes != static_cast<std::uint64_t>(n_stored))
+      throw DbError(where + " is damaged: " + std::to_string(payload.size()) + " payload bytes for " +
+                    std::to_string(n_stored) + " " + rows);
+  }
+  std::uint64_t at(std::size_t column, std::size_t i) const { return get_u64(base + 8 * (column * n + i)); }
+  double dbl(std::size_t column, std::size_t i) const { return std::bit_cast<double>(at(column, i)); }
+  std::size_t n;
+  const std::uint8_t* base;
+};
+
 /// Reads a stored block, keeping the samples whose device time is in [t0, t1].
 void decode_into(std::span<const std::uint8_t> payload, std::int64_t n_stored, std::int64_t block_id,
                  core::GpsTimeNs t0, core::GpsTimeNs t1, std::vector<core::ImuSample>& out) {
@@ -79,15 +94,10 @@ void decode_into(std::span<const std::uint8_t> payload, std::int64_t n_stored, s
                     ", not IMU samples: read it as such");
     throw DbError(where + " has payload format " + std::to_string(payload[0]) + "; this navcal reads formats 1–3");
   }
-  if ((payload.size() - 1) % kBytesPerSample != 0 ||
-      (payload.size() - 1) / kBytesPerSample != static_cast<std::uint64_t>(n_stored)) {
-    throw DbError(where + " is damaged: " + std::to_string(payload.size()) + " payload bytes for " +
-                  std::to_string(n_stored) + " samples");
-  }
-  const std::size_t n = static_cast<std::size_t>(n_stored);
-  const std::uint8_t* base = payload.data() + 1;
-  auto at = [&](std::size_t column, std::size_t i) { return get_u64(base + 8 * (column * n + i)); };
-  auto dbl = [&](std::size_t column, std::size_t i) { return std::bit_cast<double>(at(column, i)); };
+  const ColumnReader col(payload, n_stored, kColumns, where, "samples");
+  const std::size_t n = col.n;
+  auto at = [&](std::size_t c, std::size_t i) { return col.at(c, i); };
+  auto dbl = [&](std::size_t c, std::size_t i) { return col.dbl(c, i); };
   for (std::size_t i = 0; i < n; ++i) {
     const auto t = static_cast<core::GpsTimeNs>(at(0, i));
     if (t < t0 || t > t1) continue;
@@ -126,14 +136,10 @@ void decode_nav_into(std::span<const std::uint8_t> payload, std::int64_t n_store
   if (payload.empty()) throw DbError(where + " has an empty payload");
   if (payload[0] != kNavPayloadFormat)
     throw DbError(where + " has payload format " + std::to_string(payload[0]) + ", not navigation epochs (format 2)");
-  if ((payload.size() - 1) % kBytesPerEpoch != 0 ||
-      (payload.size() - 1) / kBytesPerEpoch != static_cast<std::uint64_t>(n_stored))
-    throw DbError(where + " is damaged: " + std::to_string(payload.size()) + " payload bytes for " +
-                  std::to_string(n_stored) + " epochs");
-  const std::size_t n = static_cast<std::size_t>(n_stored);
-  const std::uint8_t* base = payload.data() + 1;
-  auto at = [&](std::size_t column, std::size_t i) { return get_u64(base + 8 * (column * n + i)); };
-  auto dbl = [&](std::size_t column, std::size_t i) { return std::bit_cast<double>(at(column, i)); };
+  const ColumnReader col(payload, n_stored, kNavColumns, where, "epochs");
+  const std::size_t n = col.n;
+  auto at = [&](std::size_t c, std::size_t i) { return col.at(c, i); };
+  auto dbl = [&](std::size_t c, std::size_t i) { return col.dbl(c, i); };
   for (std::size_t i = 0; i < n; ++i) {
     const auto t = static_cast<core::GpsTimeNs>(at(0, i));
     if (t < t0 || t > t1) continue;
