@@ -704,7 +704,11 @@ paths:
       summary: One raw stream as CSV (`terminal.imu.csv`), optionally cut to a device-time window.
       description: |
         `terminal.imu.csv` is in the layout `navcal analyze imu` reads (as record.csv):
-        the samples inside the record's steps. 404 names the streams the job has.
+        the samples inside the record's steps. `terminal.nav.csv`,
+        `simulator.truth.csv`, `road.reference.csv` and `road.terminal.csv` are
+        navcal CSV (what `navcal analyze nav|outage|road` reads); the event
+        streams (`operator`, `uploads`) are `t_ns,event` rows. 404 names the
+        streams the job has.
       parameters:
         - $ref: '#/components/parameters/JobId'
         - name: file
@@ -730,6 +734,75 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+
+  /jobs/{id}/uploads/{log}:
+    post:
+      tags: [jobs]
+      operationId: uploadRoadLog
+      summary: Uploads one log of a road test (role operator or above).
+      description: |
+        The raw log is the body (any content type), up to `navcal serve
+        --max-upload-mb` (default 256 MiB; 413 beyond, before the body is read
+        when its length is given). The format is detected ($GPFPD, NMEA,
+        NovAtel #INSPVAXA/#BESTPOSA, sbgCenter export, navcal CSV) or named with
+        `format`. The epochs go on the record as the stream `road.reference` or
+        `road.terminal`; the size, the SHA-256 of the bytes as received, the
+        format and the rejected lines go on the `uploads` stream and the audit
+        log. Allowed while the job is queued, running, awaiting the operator or
+        interrupted; a job waits in `awaiting_operator` until both logs are there.
+        An sbgCenter export carries no GPS week: it takes the other log's (upload
+        that first) or `gps_week`.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+        - name: log
+          in: path
+          required: true
+          schema: {type: string, enum: [reference, terminal]}
+        - name: format
+          in: query
+          required: false
+          schema: {type: string, enum: [auto, gpfpd, inspvax, sbg, nmea, csv], default: auto}
+        - name: gps_week
+          in: query
+          required: false
+          description: The GPS week of an sbgCenter export.
+          schema: {type: integer, minimum: 0, maximum: 9999}
+      requestBody:
+        required: true
+        content:
+          application/octet-stream:
+            schema: {type: string, format: binary}
+      responses:
+        '201':
+          description: The log as stored.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job_id, log, stream, bytes, sha256, format, epochs, rejected_lines, t_first_ns, t_last_ns]
+                properties:
+                  job_id: {type: integer, format: int64}
+                  log: {type: string, enum: [reference, terminal]}
+                  stream: {type: string, examples: [road.terminal]}
+                  bytes: {type: integer, format: int64}
+                  sha256: {type: string}
+                  format: {type: string}
+                  epochs: {type: integer, format: int64}
+                  rejected_lines: {type: integer, format: int64}
+                  first_rejection: {type: string}
+                  sbg_week:
+                    type: object
+                    properties:
+                      gps_week: {type: integer}
+                      from: {type: string}
+                  t_first_ns: {type: integer, format: int64}
+                  t_last_ns: {type: integer, format: int64}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
 
   /jobs/{id}/cancel:
     post:
@@ -1451,11 +1524,11 @@ components:
               $ref: '#/components/schemas/NavRunParams'
               description: §7.2.7. Defaults runs 3, wait_s 180, record_s 900, output_rate_hz 200.
             position:
-              $ref: '#/components/schemas/NavRunParams'
-              description: §7.2.5.1. Defaults runs 3, wait_s 180, record_s 3600, output_rate_hz 10. With attitude in the job too, these runs give both.
+              $ref: '#/components/schemas/NavItemParams'
+              description: §7.2.5.1 on the simulator (defaults runs 3, wait_s 180, record_s 3600, output_rate_hz 10; with attitude on the simulator too, these runs give both), or §7.2.5.2 on the road with `method` road.
             attitude:
-              $ref: '#/components/schemas/NavRunParams'
-              description: §7.2.6 on its own (refused when position is in the job; its runs serve both). Defaults as position.
+              $ref: '#/components/schemas/NavItemParams'
+              description: §7.2.6 with runs of its own (refused when position is on the simulator in the job too; its runs serve both), or on the road with `method` road. Defaults as position.
             outage_hold:
               type: object
               description: §7.2.8. Joint simulation for aided_s, then every signal cut once the terminal reports an aided solution.
@@ -1470,9 +1543,11 @@ components:
                   items: {type: number, minimum: 1, maximum: 14400}
                   default: [60, 600, 3600]
                 output_rate_hz: {type: number, minimum: 1, maximum: 200, default: 10}
+            road:
+              $ref: '#/components/schemas/RoadParams'
             simulator:
               type: object
-              description: Settings every simulator item of the job shares (only with a simulator item).
+              description: Settings every simulator item of the job shares (only with an item run on the simulator).
               additionalProperties: false
               properties:
                 grade: {type: string, enum: [dgnss, rtk], default: dgnss, description: The GNSS solution the simulated signal supports (§5.6).}
@@ -1523,6 +1598,40 @@ components:
           description: What the request shortens or leaves out against the specification, in words.
           items: {type: string}
 
+    NavItemParams:
+      type: object
+      additionalProperties: false
+      description: |
+        Position or attitude. With `method` road the item is measured from two
+        uploaded logs of a drive (POST /jobs/{id}/uploads/{log}) and takes no
+        other key here; position and attitude on the road share the logs.
+      properties:
+        method: {type: string, enum: [simulator, road], default: simulator}
+        runs: {type: integer, minimum: 1, maximum: 10, description: Repeated runs; the precision needs at least 2; under 3 is a stated deviation.}
+        wait_s: {type: number, minimum: 1, maximum: 3600}
+        record_s: {type: number, minimum: 10, maximum: 86400}
+        output_rate_hz: {type: number, minimum: 1, maximum: 200}
+
+    RoadParams:
+      type: object
+      additionalProperties: false
+      description: |
+        The road method (§7.2.5.2; only with an item whose method is road): the
+        terminal's output point relative to the reference system's, and the
+        reference's stated accuracy (1σ), the Type B inputs of the deviations.
+        The defaults stand for a post-processed reference INS/RTK: give your
+        reference system's certificate values. As `navcal analyze road`'s
+        --lever-arm-body, --lever-arm, --u-position, --u-velocity,
+        --u-attitude-deg, --u-time-tag-s and --u-lever-arm.
+      properties:
+        lever_arm_body_m: {type: array, minItems: 3, maxItems: 3, items: {type: number, minimum: -50, maximum: 50}, default: [0, 0, 0], description: 'Reference body frame: x forward, y left, z up.'}
+        lever_arm_enu_m: {type: array, minItems: 3, maxItems: 3, items: {type: number, minimum: -50, maximum: 50}, default: [0, 0, 0], description: A fixed east, north, up offset.}
+        u_position_m: {type: array, minItems: 3, maxItems: 3, items: {type: number, minimum: 0, maximum: 100}, default: [0.02, 0.02, 0.03], description: Per ENU axis.}
+        u_velocity_mps: {type: array, minItems: 3, maxItems: 3, items: {type: number, minimum: 0, maximum: 10}, default: [0.01, 0.01, 0.01]}
+        u_attitude_deg: {type: array, minItems: 3, maxItems: 3, items: {type: number, minimum: 0, maximum: 10}, default: [0.02, 0.01, 0.01], description: Heading, pitch, roll.}
+        u_time_tag_s: {type: number, minimum: 0, maximum: 1, default: 0.001}
+        u_lever_arm_m: {type: number, minimum: 0, maximum: 1, default: 0.005}
+
     NavRunParams:
       type: object
       additionalProperties: false
@@ -1539,7 +1648,7 @@ components:
         seq: {type: integer}
         item: {$ref: '#/components/schemas/CalibrationItem'}
         run: {type: integer, minimum: 1}
-        kind: {type: string, enum: [rate, four_position, six_position, static, prompt, simulator_run]}
+        kind: {type: string, enum: [rate, four_position, six_position, static, prompt, simulator_run, road_log]}
         orientation: {type: string, description: 'Body axis up, "+x" … "-z".'}
         heading_deg: {type: number, description: Table azimuth, clockwise seen from above.}
         rate_dps: {type: number, description: Table rate about up, right-handed.}

@@ -6,6 +6,7 @@ target_sources(navcal_server PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/table_procedures.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/appearance.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/simulator_procedures.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/src/jobs/road.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/registers.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/pagination.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/job_service.cpp

@@ -40,11 +40,12 @@ constexpr const char* kUsage = R"(navcal — calibration service for GNSS/INS in
 Usage:
   navcal serve [--listen HOST:PORT] [--data-dir DIR] [--web-root DIR]
                [--virtual-speed N] [--virtual-terminal FILE] [--virtual-latitude-deg DEG]
-               [--virtual-stations N | --no-virtual-station]
+               [--virtual-stations N | --no-virtual-station] [--max-upload-mb N]
       Start the service (default http://127.0.0.1:8080, data in ./data) with the
       virtual station "virtual-1" running at N× real time (default 1);
       --virtual-stations N runs N independent ones, "virtual-1" … "virtual-N"
       (each its own devices, clock and queue; terminal seeds differ by one).
+      --max-upload-mb caps a road-test log upload (default 256 MiB).
   navcal token create --data-dir DIR --role operator|reviewer|admin [--name NAME]
       Create an API bearer token (printed once; stored hashed).
   navcal user add --data-dir DIR --username NAME --role operator|reviewer|admin
@@ -175,7 +176,7 @@ int cmd_serve(int argc, char** argv) {
   using namespace navcal;
   auto f = parse_flags(argc, argv, 2,
                        {"--listen", "--data-dir", "--web-root", "--virtual-speed", "--virtual-terminal", "--virtual-latitude-deg",
-                        "--virtual-stations"},
+                        "--virtual-stations", "--max-upload-mb"},
                        {"--no-virtual-station"});
   auto [host, port] = parse_listen(f.count("--listen") ? f["--listen"] : "127.0.0.1:8080");
   const fs::path data_dir = f.count("--data-dir") ? f["--data-dir"] : "data";
@@ -189,6 +190,12 @@ int cmd_serve(int argc, char** argv) {
     const double n = parse_double("--virtual-stations", f["--virtual-stations"]);
     if (!(n >= 1 && n <= 64 && n == std::floor(n))) throw UsageError("--virtual-stations must be a whole number within 1…64");
     n_virtual = static_cast<int>(n);
+  }
+  double upload_mb = 256;
+  if (f.count("--max-upload-mb")) {
+    upload_mb = parse_double("--max-upload-mb", f["--max-upload-mb"]);
+    if (!(upload_mb >= 1 && upload_mb <= 4096 && upload_mb == std::floor(upload_mb)))
+      throw UsageError("--max-upload-mb must be a whole number of MiB within 1…4096");
   }
   if (f.count("--no-virtual-station") && f.count("--virtual-stations"))
     throw UsageError("--no-virtual-station and --virtual-stations exclude each other");
@@ -237,6 +244,7 @@ int cmd_serve(int argc, char** argv) {
   sc.host = host;
   sc.port = port;
   sc.web_root = web_root;
+  sc.max_upload_bytes = static_cast<std::size_t>(upload_mb) << 20;
   server::Server srv(sc, db, jobs, events, auth);
   srv.start();
 

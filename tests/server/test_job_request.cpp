@@ -148,3 +148,53 @@ TEST(JobRequest, SimulatorDefaultsAndDeviations) {
   const auto d = short_runs.deviations();
   ASSERT_EQ(d.size(), 3u) << json(d).dump();  // fewer runs, shorter record, and no table results for the IMU
 }
+
+// The road method: position and attitude by "method": "road", the road
+// settings only with a road item, no simulator runs for a road item, and the
+// stored request reads back the same.
+TEST(JobRequest, RoadMethodParameters) {
+  const auto both = parse_job_request(json::parse(R"({"station": "s", "items": ["position", "attitude", "velocity"],
+      "params": {"position": {"method": "road"}, "attitude": {"method": "road"},
+                 "road": {"lever_arm_body_m": [1.2, -0.3, 0.8], "u_position_m": [0.05, 0.05, 0.1]}}})"), {});
+  EXPECT_TRUE(is_road(both, Item::Position));
+  EXPECT_TRUE(is_road(both, Item::Attitude));
+  EXPECT_FALSE(is_road(both, Item::Velocity));
+  EXPECT_TRUE(has_road_item(both));
+  EXPECT_TRUE(has_simulator_run(both)) << "velocity runs on the simulator";
+  EXPECT_FALSE(attitude_shares_position_runs(both)) << "shared runs are simulator runs";
+  EXPECT_EQ(both.road.lever_arm_body_m, (std::array<double, 3>{1.2, -0.3, 0.8}));
+  EXPECT_EQ(both.road.u_position_m[2], 0.1);
+  EXPECT_EQ(both.road.u_time_tag_s, 0.001) << "the default";
+  const json n = both.to_json();
+  EXPECT_EQ(n["params"]["position"], json({{"method", "road"}}));
+  EXPECT_EQ(n["params"]["attitude"], json({{"method", "road"}}));
+  EXPECT_FALSE(n["params"]["velocity"].contains("method"));
+  const auto back = stored_job_request(n.dump(), {});
+  EXPECT_EQ(back.to_json(), n);
+
+  // Position on the road, attitude on the simulator: attitude has runs of its own.
+  const auto mixed = parse_job_request(json::parse(R"({"station": "s", "items": ["position", "attitude"],
+      "params": {"position": {"method": "road"}, "attitude": {"runs": 2}}})"), {});
+  EXPECT_FALSE(attitude_shares_position_runs(mixed));
+  EXPECT_TRUE(runs_on_simulator(mixed, Item::Attitude));
+  EXPECT_EQ(mixed.attitude.runs, 2);
+  EXPECT_TRUE(mixed.to_json()["params"].contains("simulator"));
+
+  EXPECT_EQ(refused_field(json::parse(R"({"station": "s", "items": ["position"], "params": {"position": {"method": "car"}}})")),
+            "/params/position/method");
+  EXPECT_EQ(refused_field(json::parse(R"({"station": "s", "items": ["velocity"], "params": {"velocity": {"method": "road"}}})")),
+            "/params/velocity/method");
+  EXPECT_EQ(refused_field(json::parse(R"({"station": "s", "items": ["position"], "params": {"road": {}}})")), "/params/road");
+  EXPECT_EQ(refused_field(json::parse(R"({"station": "s", "items": ["position"],
+      "params": {"position": {"method": "road", "runs": 2}}})")), "/params/position/runs");
+  EXPECT_EQ(refused_field(json::parse(R"({"station": "s", "items": ["position"],
+      "params": {"position": {"method": "road"}, "road": {"lever_arm_enu_m": [0, 0]}}})")), "/params/road/lever_arm_enu_m");
+  EXPECT_EQ(refused_field(json::parse(R"({"station": "s", "items": ["position"],
+      "params": {"position": {"method": "road"}, "road": {"u_position_m": [0.1, -1, 0.1]}}})")), "/params/road/u_position_m/1");
+  EXPECT_EQ(refused_field(json::parse(R"({"station": "s", "items": ["position"],
+      "params": {"position": {"method": "road"}, "simulator": {"grade": "rtk"}}})")), "/params/simulator");
+  // A road job loads no IMU model, so its error-free IMU is no deviation.
+  const auto road_only = parse_job_request(json::parse(R"({"station": "s", "items": ["position"],
+      "params": {"position": {"method": "road"}}})"), {});
+  EXPECT_TRUE(road_only.deviations().empty()) << json(road_only.deviations()).dump();
+}

@@ -1,5 +1,6 @@
-add_executable(navcal_system_tests test_serve_scale_factor.cpp test_serve_calibration.cpp)
-target_link_libraries(navcal_system_tests PRIVATE GTest::gtest_main Boost::headers nlohmann_json::nlohmann_json Threads::Threads)
+add_executable(navcal_system_tests test_serve_scale_factor.cpp test_serve_calibration.cpp test_serve_road.cpp)
+# navcal::formats writes the road test's logs.
+target_link_libraries(navcal_system_tests PRIVATE navcal::formats GTest::gtest_main Boost::headers nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(navcal_system_tests PRIVATE NAVCAL_BIN="$<TARGET_FILE:navcal>")
 add_dependencies(navcal_system_tests navcal)
 gtest_discover_tests(navcal_system_tests PROPERTIES LABELS system TIMEOUT 600 RUN_SERIAL ON DISCOVERY_TIMEOUT 30)

@@ -232,10 +232,28 @@ HttpResponse Router::problem(int status, std::string_view title, std::string_vie
   return r;
 }
 
+std::size_t Router::body_limit_for(std::string_view target) const {
+  // Only the road-log uploads take more than a JSON body: /api/v1/jobs/{id}/uploads/{log}.
+  const std::string_view path = target.substr(0, target.find('?'));
+  const std::string_view prefix = "/api/v1/jobs/";
+  if (path.starts_with(prefix)) {
+    const auto rest = path.substr(prefix.size());
+    const auto slash = rest.find('/');
+    if (slash != std::string_view::npos && slash > 0 && rest.substr(slash).starts_with("/uploads/") &&
+        rest.find('/', slash + 9) == std::string_view::npos)
+      return config_.max_upload_bytes;
+  }
+  return config_.max_body_bytes;
+}
+
 HttpResponse Router::payload_too_large(const HttpRequest& req) const {
+  const std::size_t limit = body_limit_for(req.target);
   auto r = problem(413, "Content Too Large",
-                   "the request body is over the limit of " + std::to_string(config_.max_body_bytes) + " bytes (" +
-                       std::to_string(config_.max_body_bytes / 1024) + " KiB); send a smaller body",
+                   "the request body is over the limit of " + std::to_string(limit) + " bytes (" +
+                       std::to_string(limit / (1024 * 1024)) + " MiB): " +
+                       (limit == config_.max_upload_bytes && limit != config_.max_body_bytes
+                            ? "split the log, or start navcal serve with a larger --max-upload-mb"
+                            : "send a smaller body"),
                    "", req.target.substr(0, req.target.find('?')));
   r.close_connection = true;
   return r;
@@ -251,7 +269,7 @@ HttpResponse Router::handle(const HttpRequest& req) {
   try {
     // The sessions refuse an oversized body while reading it; this holds the cap for
     // every other caller of handle() too.
-    if (req.body.size() > config_.max_body_bytes) r = payload_too_large(req);
+    if (req.body.size() > body_limit_for(path)) r = payload_too_large(req);
     else r = api ? dispatch(req, path, query) : serve_static(req, path);
   } catch (const ApiError& e) {
     r = problem(e.status(), e.title(), e.what(), e.field(), path);
@@ -324,7 +342,7 @@ std::variant<Principal, HttpResponse> Router::authorize_websocket(const HttpRequ
 struct Router::Route {
   enum Id {
     none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_record, job_cancel,
-    job_steps, job_streams, job_stream_csv, job_resume, job_close, job_prompts, job_prompt, register_list,
+    job_steps, job_streams, job_stream_csv, job_resume, job_close, job_prompts, job_prompt, job_upload, register_list,
     register_entry, ws
   } id = none;
   std::string allow;  ///< the Allow header: methods this path accepts
@@ -372,6 +390,8 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     rt = {Route::job_prompts, "GET, HEAD", std::string(seg[1])};
   else if (n == 4 && is(0, "jobs") && param_ok && is(2, "prompts") && !seg[3].empty())
     rt = {Route::job_prompt, "POST", std::string(seg[1])};
+  else if (n == 4 && is(0, "jobs") && param_ok && is(2, "uploads") && !seg[3].empty())
+    rt = {Route::job_upload, "POST", std::string(seg[1])};
   else if (n == 1 && jobs::is_register(std::string(seg[0]))) rt = {Route::register_list, "GET, HEAD, POST", ""};
   else if (n == 2 && jobs::is_register(std::string(seg[0])) && param_ok)
     rt = {Route::register_entry, "GET, HEAD, PATCH", std::string(seg[1])};
@@ -469,6 +489,7 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     case Route::job_close:
     case Route::job_prompts:
     case Route::job_prompt:
+    case Route::job_upload:
     case Route::job_cancel: {
       auto id = id_of(rt.param);
       if (auto* r = std::get_if<HttpResponse>(&id)) {
@@ -516,6 +537,18 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
       }
       if (auto denied = need_operator()) return std::move(*denied);
       if (rt.id == Route::job_resume) return json_response(200, jobs_.resume(job_id, who.name));
+      if (rt.id == Route::job_upload) {
+        const std::string format = query_param(query, "format").value_or("auto");
+        std::optional<long> gps_week;
+        if (const auto w = query_param(query, "gps_week")) {
+          long x = 0;
+          const auto [p, ec] = std::from_chars(w->data(), w->data() + w->size(), x);
+          if (ec != std::errc() || p != w->data() + w->size() || w->empty() || x < 0 || x > 9999)
+            return problem(400, "Bad Request", "gps_week must be a whole GPS week number 0…9999, got '" + *w + "'", "gps_week", path);
+          gps_week = x;
+        }
+        return json_response(201, jobs_.upload_road_log(job_id, std::string(seg[3]), req.body, format, gps_week, who.name));
+      }
       if (rt.id == Route::job_prompt) {
         const auto pid = percent_decode(seg[3]);
         if (!pid) return problem(400, "Bad Request", "path parameter 'pid' has a malformed percent-escape", "pid", path);

@@ -276,9 +276,43 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
     if (state_->stopping) return do_close();
     parser_.emplace();
     parser_->header_limit(kMaxHeaderBytes);
-    parser_->body_limit(state_->router.config().max_body_bytes);
+    // The parser checks a Content-Length against this when the header ends; the
+    // target's own cap is applied in on_header.
+    const auto& cfg = state_->router.config();
+    parser_->body_limit(std::max(cfg.max_body_bytes, cfg.max_upload_bytes));
     stream_.expires_after(kHeaderTimeout);
     reading_ = true;
+    // The header first: the body's cap depends on the target (a road-log upload takes more).
+    http::async_read_header(stream_, buffer_, *parser_,
+                            beast::bind_front_handler(&HttpSession::on_header, shared_from_this()));
+  }
+
+  void on_header(beast::error_code ec, std::size_t n) {
+    if (ec) return on_read(ec, n);
+    const auto& h = parser_->get();
+    const std::string_view target(h.target().data(), h.target().size());
+    const std::size_t limit = state_->router.body_limit_for(target);
+    const auto length = parser_->content_length();
+    if (length && *length > limit) return on_read(http::error::body_limit, n);
+    parser_->body_limit(limit);  // a chunked body is counted as it arrives
+    if (limit > state_->router.config().max_body_bytes) {
+      // A large upload: time allowed at 1 MB/s at least, beyond the header's 30 s.
+      stream_.expires_after(kHeaderTimeout + std::chrono::seconds(limit >> 20));
+      const auto expect = h[http::field::expect];
+      if (beast::iequals(expect, "100-continue") && (!length || *length <= limit)) {
+        // The client waits for this before it sends the body (curl does for large ones).
+        continue_ = std::make_shared<http::response<http::empty_body>>(http::status::continue_, h.version());
+        return http::async_write(stream_, *continue_, [self = shared_from_this()](beast::error_code wec, std::size_t) {
+          self->continue_.reset();
+          if (wec) return fail(wec, "write 100-continue");
+          self->read_body();
+        });
+      }
+    }
+    read_body();
+  }
+
+  void read_body() {
     http::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
   }
 
@@ -378,6 +412,7 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
   beast::tcp_stream stream_;
   beast::flat_buffer buffer_;
   std::shared_ptr<SharedState> state_;
+  std::shared_ptr<http::response<http::empty_body>> continue_;  // a 100 Continue being written
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<http::response<http::string_body>> res_;
   bool reading_ = false;
@@ -450,7 +485,7 @@ struct Server::Impl {
   Impl(ServerConfig c, std::shared_ptr<db::Database> d, jobs::JobService& jobs, EventBus& events, Auth& auth)
       : cfg(std::move(c)),
         db(std::move(d)),
-        router(RouterConfig{cfg.web_root}, jobs, auth),
+        router(RouterConfig{.web_root = cfg.web_root, .max_upload_bytes = cfg.max_upload_bytes}, jobs, auth),
         state(std::make_shared<SharedState>(router, events)),
         ioc(std::max(1, cfg.threads)) {}
 

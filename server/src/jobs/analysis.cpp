@@ -396,6 +396,71 @@ std::vector<db::ResultRow> nav_item_results(const std::shared_ptr<db::Database>&
   return out;
 }
 
+/// The road test's options from the job's road parameters (edge units to SI).
+core::RoadTestOptions road_options(const RoadParams& p) {
+  core::RoadTestOptions o;
+  o.compare.lever_arm_b_m = {p.lever_arm_body_m[0], p.lever_arm_body_m[1], p.lever_arm_body_m[2]};
+  o.compare.lever_arm_enu_m = {p.lever_arm_enu_m[0], p.lever_arm_enu_m[1], p.lever_arm_enu_m[2]};
+  auto& u = o.compare.reference_uncertainty;
+  u.position_enu_m = {p.u_position_m[0], p.u_position_m[1], p.u_position_m[2]};
+  u.velocity_enu_mps = {p.u_velocity_mps[0], p.u_velocity_mps[1], p.u_velocity_mps[2]};
+  u.attitude_rad = {core::deg_to_rad(p.u_attitude_deg[0]), core::deg_to_rad(p.u_attitude_deg[1]), core::deg_to_rad(p.u_attitude_deg[2])};
+  u.time_tag_s = p.u_time_tag_s;
+  u.lever_arm_m = p.u_lever_arm_m;
+  o.compare.threads = 1;
+  return o;
+}
+
+/// The road items' results (§7.2.5.2 formula (3), §7.2.6 formula (6)) from the
+/// two uploaded logs on the record, read as their CSV export reads back.
+std::vector<db::ResultRow> road_results(const std::shared_ptr<db::Database>& db, std::int64_t job_id, const JobRequest& req) {
+  const db::SampleStore store(db);
+  const auto reference = as_exported(store.read_nav(job_id, "road.reference", INT64_MIN, INT64_MAX));
+  const auto terminal = as_exported(store.read_nav(job_id, "road.terminal", INT64_MIN, INT64_MAX));
+  if (reference.empty() || terminal.empty())
+    throw std::invalid_argument("the record holds " + std::to_string(reference.size()) + " reference and " +
+                                std::to_string(terminal.size()) + " terminal epochs of the road test: both logs are needed");
+  core::RoadTestResult r;
+  try {
+    r = core::road_test(terminal, reference, road_options(req.road));
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("road test: ") + e.what());
+  }
+  nlohmann::json p = {{"method", "road"},
+                      {"points", r.points},
+                      {"mean_speed_mps", r.mean_speed_mps},
+                      {"error_frame", core::to_string(r.run.error_frame)},
+                      {"station", {{"lat_deg", core::rad_to_deg(r.station.lat_rad)},
+                                   {"lon_deg", core::rad_to_deg(r.station.lon_rad)},
+                                   {"height_m", r.station.height_m}}},
+                      {"dropped", {{"outside_reference", r.run.dropped_outside},
+                                   {"reference_gap", r.run.dropped_gap},
+                                   {"no_solution", r.run.dropped_no_solution}}}};
+  nlohmann::json warnings = nlohmann::json::array();
+  if (r.few_points_warning)
+    warnings.push_back(std::to_string(r.points) + " points aligned; §7.2.5.2 suggests at least 1200");
+  if (r.low_speed_warning) warnings.push_back("mean reference speed below the 0.5 m/s §7.2.5.2 suggests");
+  p["warnings"] = warnings;
+  std::vector<db::ResultRow> out;
+  const double deg = core::rad_to_deg(1.0);
+  if (is_road(req, Item::Position)) {
+    if (!r.run.has_position) throw std::invalid_argument("road test: the logs carry no position to compare");
+    const auto& x = r.run.position;
+    out.push_back(nav_row(Item::Position, "3d", "deviation_m", r.position_deviation_m, "m", x.budget, 1.0, 0, p));
+    out.push_back(nav_row(Item::Position, "h", "horizontal_rms_m", x.horizontal_rms_m, "m", x.horizontal_budget, 1.0, 0, p));
+    out.push_back(nav_row(Item::Position, "v", "vertical_rms_m", x.vertical_rms_m, "m", x.vertical_budget, 1.0, 0, p));
+  }
+  if (is_road(req, Item::Attitude)) {
+    if (!r.run.has_attitude) throw std::invalid_argument("road test: the logs carry no attitude to compare");
+    const auto& x = r.run.attitude;
+    out.push_back(nav_row(Item::Attitude, "3d", "deviation_deg", r.attitude_deviation_rad * deg, "°", x.budget, deg, 0, p));
+    out.push_back(nav_row(Item::Attitude, "heading", "rms_deg", x.heading.rms * deg, "°", x.heading.rms_budget, deg, 0, p));
+    out.push_back(nav_row(Item::Attitude, "pitch", "rms_deg", x.pitch.rms * deg, "°", x.pitch.rms_budget, deg, 0, p));
+    out.push_back(nav_row(Item::Attitude, "roll", "rms_deg", x.roll.rms * deg, "°", x.roll.rms_budget, deg, 0, p));
+  }
+  return out;
+}
+
 std::vector<db::ResultRow> outage_results(const std::shared_ptr<db::Database>& db, std::int64_t job_id,
                                           const JobRequest& req, const Station& station) {
   const auto runs = simulator_runs(db, job_id, Item::OutageHold);
@@ -438,12 +503,16 @@ std::vector<db::ResultRow> simulator_results(const std::shared_ptr<db::Database>
                                              const JobRequest& req, const Station& station) {
   std::vector<db::ResultRow> out;
   for (const Item item : {Item::Velocity, Item::Position, Item::Attitude}) {
-    if (!req.has(item)) continue;
+    if (!runs_on_simulator(req, item)) continue;
     auto more = nav_item_results(db, job_id, item, req, station);
     out.insert(out.end(), more.begin(), more.end());
   }
   if (req.has(Item::OutageHold)) {
     auto more = outage_results(db, job_id, req, station);
+    out.insert(out.end(), more.begin(), more.end());
+  }
+  if (has_road_item(req)) {
+    auto more = road_results(db, job_id, req);
     out.insert(out.end(), more.begin(), more.end());
   }
   return out;

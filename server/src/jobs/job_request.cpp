@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <string_view>
+#include <tuple>
 #include <utility>
 
 #include "navcal/core/orientation.hpp"
@@ -135,13 +137,34 @@ bool is_simulator_item(Item item) {
   return item == Item::Velocity || item == Item::Position || item == Item::Attitude || item == Item::OutageHold;
 }
 
+bool is_road(const JobRequest& req, Item item) {
+  if (!req.has(item)) return false;
+  if (item == Item::Position) return req.position.method == "road";
+  if (item == Item::Attitude) return req.attitude.method == "road";
+  return false;
+}
+
+bool has_road_item(const JobRequest& req) { return is_road(req, Item::Position) || is_road(req, Item::Attitude); }
+
+bool runs_on_simulator(const JobRequest& req, Item item) {
+  return req.has(item) && is_simulator_item(item) && !is_road(req, item);
+}
+
+bool has_simulator_run(const JobRequest& req) {
+  for (const Item i : {Item::Velocity, Item::Position, Item::Attitude, Item::OutageHold})
+    if (runs_on_simulator(req, i)) return true;
+  return false;
+}
+
 bool has_table_item(const JobRequest& req) {
   for (const Item i : {Item::ScaleFactor, Item::Bias, Item::Misalignment, Item::Accel, Item::BiasStability})
     if (req.has(i)) return true;
   return false;
 }
 
-bool attitude_shares_position_runs(const JobRequest& req) { return req.has(Item::Position) && req.has(Item::Attitude); }
+bool attitude_shares_position_runs(const JobRequest& req) {
+  return runs_on_simulator(req, Item::Position) && runs_on_simulator(req, Item::Attitude);
+}
 
 std::vector<Item> run_order(const JobRequest& req) {
   std::vector<Item> out;
@@ -183,7 +206,14 @@ json BiasStabilityParams::to_json() const {
 }
 
 json NavRunParams::to_json() const {
-  return {{"runs", runs}, {"wait_s", wait_s}, {"record_s", record_s}, {"output_rate_hz", output_rate_hz}};
+  if (method == "road") return {{"method", method}};
+  return {{"method", method}, {"runs", runs}, {"wait_s", wait_s}, {"record_s", record_s}, {"output_rate_hz", output_rate_hz}};
+}
+
+json RoadParams::to_json() const {
+  return {{"lever_arm_body_m", lever_arm_body_m}, {"lever_arm_enu_m", lever_arm_enu_m}, {"u_position_m", u_position_m},
+          {"u_velocity_mps", u_velocity_mps},     {"u_attitude_deg", u_attitude_deg},   {"u_time_tag_s", u_time_tag_s},
+          {"u_lever_arm_m", u_lever_arm_m}};
 }
 
 json OutageHoldParams::to_json() const {
@@ -221,16 +251,15 @@ std::vector<std::string> JobRequest::deviations() const {
       d.push_back(id + ": " + num(p.record_s) + " s recorded per run, shorter than the specification's " + num(spec_record_s) + " s");
   };
   if (has(Item::Velocity)) runs(Item::Velocity, velocity, 900);
-  if (has(Item::Position)) runs(Item::Position, position, 3600);
-  if (has(Item::Attitude) && !attitude_shares_position_runs(*this)) runs(Item::Attitude, attitude, 3600);
+  if (runs_on_simulator(*this, Item::Position)) runs(Item::Position, position, 3600);
+  if (runs_on_simulator(*this, Item::Attitude) && !attitude_shares_position_runs(*this)) runs(Item::Attitude, attitude, 3600);
   if (has(Item::OutageHold)) {
     if (outage_hold.aided_s < 900)
       d.push_back("outage_hold: the cut after " + num(outage_hold.aided_s) + " s of joint simulation, before the 15 min of §7.2.8");
     const double longest = *std::max_element(outage_hold.after_s.begin(), outage_hold.after_s.end());
     if (longest < 3600) d.push_back("outage_hold: held " + num(longest) + " s after the cut, short of the 3600 s of §7.2.8");
   }
-  const bool sim = has(Item::Velocity) || has(Item::Position) || has(Item::Attitude) || has(Item::OutageHold);
-  if (sim && !has_table_item(*this) && simulator.imu_from_job == 0)
+  if (has_simulator_run(*this) && !has_table_item(*this) && simulator.imu_from_job == 0)
     d.push_back("simulator: the IMU error model was not loaded with turntable results (§7.2.5.1 a); the simulated IMU is error-free");
   return d;
 }
@@ -242,12 +271,15 @@ json JobRequest::to_json() const {
   if (has(Item::Bias)) params["bias"] = bias.to_json();
   if (has(Item::Accel)) params["accel"] = accel.to_json();
   if (has(Item::BiasStability)) params["bias_stability"] = bias_stability.to_json();
-  if (has(Item::Velocity)) params["velocity"] = velocity.to_json();
+  if (has(Item::Velocity)) {
+    params["velocity"] = velocity.to_json();
+    params["velocity"].erase("method");  // velocity runs on the simulator only
+  }
   if (has(Item::Position)) params["position"] = position.to_json();
   if (has(Item::Attitude) && !attitude_shares_position_runs(*this)) params["attitude"] = attitude.to_json();
   if (has(Item::OutageHold)) params["outage_hold"] = outage_hold.to_json();
-  if (has(Item::Velocity) || has(Item::Position) || has(Item::Attitude) || has(Item::OutageHold))
-    params["simulator"] = simulator.to_json();
+  if (has_simulator_run(*this)) params["simulator"] = simulator.to_json();
+  if (has_road_item(*this)) params["road"] = road.to_json();
   json ids = json::array();
   for (auto i : items) ids.push_back(std::string(to_string(i)));
   json out = {{"station", station}, {"items", ids}, {"params", params}, {"priority", priority}, {"deviations", deviations()}};
@@ -315,10 +347,24 @@ JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
 
   json params = body.value("params", json::object());
   if (!params.is_object()) bad("/params", "must be an object keyed by item id");
-  const bool sim = r.has(Item::Velocity) || r.has(Item::Position) || r.has(Item::Attitude) || r.has(Item::OutageHold);
+  // The method of position and attitude first: it decides which parameters apply.
+  for (const auto& [key, item, p] : {std::tuple{"position", Item::Position, &r.position},
+                                     std::tuple{"attitude", Item::Attitude, &r.attitude}}) {
+    if (!r.has(item) || !params.contains(key) || !params[key].is_object() || !params[key].contains("method")) continue;
+    const json& m = params[key]["method"];
+    if (!m.is_string() || (m != "simulator" && m != "road"))
+      bad(std::string("/params/") + key + "/method",
+          "must be \"simulator\" (§7.2.5.1) or \"road\" (§7.2.5.2: two uploaded logs), got " + m.dump());
+    p->method = m.get<std::string>();
+  }
   for (auto it = params.begin(); it != params.end(); ++it) {
     if (it.key() == "simulator") {
-      if (!sim) bad("/params/simulator", "simulator settings given, but /items has no simulator item");
+      if (!has_simulator_run(r)) bad("/params/simulator", "simulator settings given, but /items has no item run on the simulator");
+      continue;
+    }
+    if (it.key() == "road") {
+      if (!has_road_item(r))
+        bad("/params/road", "road settings given, but no item of /items has /params/<item>/method \"road\"");
       continue;
     }
     const auto item = item_from(it.key());
@@ -330,7 +376,13 @@ JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
   const auto nav_runs = [&](const char* key, NavRunParams& p) {
     if (!params.contains(key)) return;
     const std::string base = std::string("/params/") + key;
-    const json& o = object_in(params, key, {"runs", "wait_s", "record_s", "output_rate_hz"});
+    if (p.method == "road") {
+      object_in(params, key, {"method"});  // the road record is the uploaded logs: no runs to set
+      return;
+    }
+    const bool has_method = std::string_view(key) != "velocity";
+    const json& o = has_method ? object_in(params, key, {"method", "runs", "wait_s", "record_s", "output_rate_hz"})
+                               : object_in(params, key, {"runs", "wait_s", "record_s", "output_rate_hz"});
     if (o.contains("runs")) {
       if (!o["runs"].is_number_integer() || o["runs"].get<std::int64_t>() < 1 || o["runs"].get<std::int64_t>() > 10)
         bad(base + "/runs", "must be a whole number 1…10 (the precision needs at least 2), got " + o["runs"].dump());
@@ -360,6 +412,26 @@ JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
       }
     }
     if (o.contains("output_rate_hz")) p.output_rate_hz = number_in(o["output_rate_hz"], base + "/output_rate_hz", 1, 200, "Hz");
+  }
+  if (params.contains("road")) {
+    const std::string base = "/params/road";
+    const json& o = object_in(params, "road", {"lever_arm_body_m", "lever_arm_enu_m", "u_position_m", "u_velocity_mps",
+                                               "u_attitude_deg", "u_time_tag_s", "u_lever_arm_m"});
+    auto& p = r.road;
+    const auto triple = [&](const char* k, std::array<double, 3>& out, double lo, double hi, const std::string& unit) {
+      if (!o.contains(k)) return;
+      const json& a = o[k];
+      const std::string f = base + "/" + k;
+      if (!a.is_array() || a.size() != 3) bad(f, "must be an array of three numbers in " + unit + ", got " + a.dump());
+      for (std::size_t i = 0; i < 3; ++i) out[i] = number_in(a[i], f + "/" + std::to_string(i), lo, hi, unit);
+    };
+    triple("lever_arm_body_m", p.lever_arm_body_m, -50, 50, "m");
+    triple("lever_arm_enu_m", p.lever_arm_enu_m, -50, 50, "m");
+    triple("u_position_m", p.u_position_m, 0, 100, "m");
+    triple("u_velocity_mps", p.u_velocity_mps, 0, 10, "m/s");
+    triple("u_attitude_deg", p.u_attitude_deg, 0, 10, "°");
+    if (o.contains("u_time_tag_s")) p.u_time_tag_s = number_in(o["u_time_tag_s"], base + "/u_time_tag_s", 0, 1, "s");
+    if (o.contains("u_lever_arm_m")) p.u_lever_arm_m = number_in(o["u_lever_arm_m"], base + "/u_lever_arm_m", 0, 1, "m");
   }
   if (params.contains("simulator")) {
     const std::string base = "/params/simulator";

@@ -14,6 +14,7 @@
 #include "navcal/core/units.hpp"
 #include "navcal/db/repositories.hpp"
 #include "navcal/drivers/formats/navcal_csv.hpp"
+#include "navcal/drivers/formats/record_reader.hpp"
 #include "navcal/drivers/device_error.hpp"
 #include "navcal/server/api_error.hpp"
 #include "navcal/server/jobs/analysis.hpp"
@@ -24,6 +25,7 @@
 #include "navcal/server/jobs/procedure.hpp"
 #include "navcal/server/jobs/record_export.hpp"
 #include "navcal/server/jobs/registers.hpp"
+#include "navcal/server/jobs/road.hpp"
 #include "navcal/server/jobs/pagination.hpp"
 #include "navcal/server/jobs/simulator_procedures.hpp"
 #include "navcal/server/jobs/station.hpp"
@@ -114,7 +116,8 @@ struct JobService::Impl {
 
   mutable std::mutex m;
   std::condition_variable cv;
-  std::condition_variable prompt_cv;  ///< an answer arrived
+  std::condition_variable prompt_cv;  ///< an answer (or an upload) arrived
+  std::mutex upload_m;               ///< one road-log upload at a time
   std::map<std::string, std::unique_ptr<StationRuntime>> stations;
   std::atomic<bool> stopping{false};
 
@@ -144,7 +147,7 @@ struct JobService::Impl {
       std::int64_t imu = 0, nav = 0, ev = 0;
       for (const auto& s : samples.streams(id)) {
         if (s.name == "terminal.imu") imu += s.count;
-        else if (s.name == "terminal.nav" || s.name == "simulator.truth") nav += s.count;
+        else if (s.name == "terminal.nav" || s.name == "simulator.truth" || s.name.starts_with("road.")) nav += s.count;
         else ev += s.count;
       }
       std::string out = std::to_string(imu) + " samples";
@@ -331,8 +334,26 @@ struct JobService::Impl {
       publish_job(job.id);
       return {row->answer, row->remark, row->answered_by};
     };
+    // Waits for what an operator does outside the job (the road logs' uploads).
+    auto await_operator = [&](const std::string& what, const std::function<bool()>& ready) {
+      if (ready()) return;
+      if (!jobs.transition(job.id, current, "awaiting_operator", "waiting for the operator: " + what))
+        throw std::runtime_error("the job left '" + current + "' while its station held it");
+      current = "awaiting_operator";
+      publish_job(job.id);
+      for (;;) {
+        check_continue();
+        if (ready()) break;
+        std::unique_lock lk(m);
+        prompt_cv.wait_for(lk, std::chrono::milliseconds(250));
+      }
+      if (!jobs.transition(job.id, "awaiting_operator", "running", "done by the operator: " + what))
+        throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
+      current = "running";
+      publish_job(job.id);
+    };
     try {
-      ProcedureContext ctx{job.id, st, devices, recorder, steps, samples, progress, check_continue, live, ask};
+      ProcedureContext ctx{job.id, st, devices, recorder, steps, samples, progress, check_continue, live, ask, await_operator};
       // A resumed job: the steps it completed before the interruption are kept and skipped.
       ctx.steps_done_before = static_cast<int>(steps.for_job(job.id).size());
       ctx.next_step_seq = 0;
@@ -364,6 +385,7 @@ struct JobService::Impl {
         return *sim_imu;
       };
       const auto planned = [&](Item item) {
+        if (is_road(req, item)) return 0.0;  // the drive happened elsewhere: no device time here
         return is_simulator_item(item) ? planned_simulator_s(item, req) : planned_device_s(item, req);
       };
       // The plan: each item's device time, for the job's progress.
@@ -386,8 +408,14 @@ struct JobService::Impl {
           case Item::Accel: run_accel(ctx, req.accel, item_progress); break;
           case Item::BiasStability: run_bias_stability(ctx, req.bias_stability, item_progress); break;
           case Item::Velocity: run_velocity(ctx, req, imu_model(), item_progress); break;
-          case Item::Position: run_position(ctx, req, imu_model(), item_progress); break;
-          case Item::Attitude: run_attitude(ctx, req, imu_model(), item_progress); break;
+          case Item::Position:
+            if (is_road(req, item)) run_road(ctx, req, item, item_progress);
+            else run_position(ctx, req, imu_model(), item_progress);
+            break;
+          case Item::Attitude:
+            if (is_road(req, item)) run_road(ctx, req, item, item_progress);
+            else run_attitude(ctx, req, imu_model(), item_progress);
+            break;
           case Item::OutageHold: run_outage_hold(ctx, req, imu_model(), item_progress); break;
         }
         done_s += item_s;
@@ -610,7 +638,7 @@ std::string JobService::stream_csv(std::int64_t id, const std::string& name, std
   std::ostringstream out;
   if (name == "terminal.imu") {
     write_turntable_record_csv(impl_->db, id, out, {from_ns, to_ns});
-  } else if (name == "terminal.nav" || name == "simulator.truth") {
+  } else if (name == "terminal.nav" || name == "simulator.truth" || name.starts_with("road.")) {
     // The navcal CSV columns `navcal analyze nav|outage` reads (with the solution column).
     drivers::formats::write_nav_csv(out, impl_->samples.read_nav(id, name, from_ns, to_ns));
   } else {
@@ -728,6 +756,66 @@ nlohmann::json JobService::answer_prompt(std::int64_t id, const std::string& pro
                 "job " + std::to_string(id) + " prompt " + prompt_id + ": " + answer + (remark.empty() ? "" : " (" + remark + ")"));
   impl_->prompt_cv.notify_all();
   return prompt_json(*impl_->prompts.get(id, prompt_id));
+}
+
+nlohmann::json JobService::upload_road_log(std::int64_t id, const std::string& log_id, std::string_view body,
+                                           const std::string& format_id, std::optional<long> gps_week, const std::string& user) {
+  const auto j = impl_->jobs.get(id);
+  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  const auto log = road_log_from(log_id);
+  if (!log) throw ApiError(404, "Unknown log", "a road test has two logs: 'reference' and 'terminal', not '" + log_id + "'");
+  const auto format = drivers::formats::parse_format(format_id);
+  if (!format)
+    throw ApiError(400, "Invalid query", "unknown format '" + format_id + "' (use auto, gpfpd, inspvax, sbg, nmea or csv)", "format");
+  const JobRequest req = stored_job_request(j->request_json, {1e9});
+  if (!has_road_item(req))
+    throw ApiError(409, "No road item",
+                   "job " + std::to_string(id) + " measures no item on the road (give /params/position/method \"road\" when creating it)");
+  if (j->state != "queued" && j->state != "running" && j->state != "awaiting_operator" && j->state != "interrupted")
+    throw ApiError(409, "Job has finished acquiring",
+                   "job " + std::to_string(id) + " is " + j->state + ": its record is closed to new logs");
+  // One upload of a job at a time: the check and the append are one step.
+  std::lock_guard lk(impl_->upload_m);
+  const std::string stream = road_stream(*log);
+  if (impl_->samples.count(id, stream) > 0)
+    throw ApiError(409, "Log already uploaded",
+                   "job " + std::to_string(id) + " holds its " + log_id + " log already (stream " + stream +
+                       "); a record is never rewritten: create a new job to analyse other logs");
+  const RoadLog other_log = *log == RoadLog::Reference ? RoadLog::Terminal : RoadLog::Reference;
+  std::vector<core::NavEpoch> other;
+  if (impl_->samples.count(id, road_stream(other_log)) > 0)
+    other = impl_->samples.read_nav(id, road_stream(other_log), INT64_MIN, INT64_MAX);
+  RoadUpload u;
+  try {
+    u = parse_road_upload(*log, body, *format, gps_week, other.empty() ? nullptr : &other);
+  } catch (const std::invalid_argument& e) {
+    throw ApiError(400, "Unreadable log", e.what());
+  }
+  constexpr std::size_t kBlock = 1000;
+  for (std::size_t i = 0; i < u.epochs.size(); i += kBlock)
+    impl_->samples.append_nav(id, stream, std::span(u.epochs).subspan(i, std::min(kBlock, u.epochs.size() - i)));
+  json out = {{"job_id", id},
+              {"log", log_id},
+              {"stream", stream},
+              {"bytes", u.bytes},
+              {"sha256", u.sha256},
+              {"format", std::string(drivers::formats::to_string(u.format))},
+              {"epochs", u.epochs.size()},
+              {"rejected_lines", u.rejected_lines},
+              {"t_first_ns", u.epochs.front().t},
+              {"t_last_ns", u.epochs.back().t}};
+  if (!u.first_rejection.empty()) out["first_rejection"] = u.first_rejection;
+  if (u.sbg_week) out["sbg_week"] = {{"gps_week", *u.sbg_week}, {"from", u.sbg_week_from}};
+  json event = out;
+  event.erase("job_id");
+  event["kind"] = "upload";
+  event["by"] = user;
+  const db::SampleStore::Event ev{gps_time_now_ns(), event.dump()};
+  impl_->samples.append_events(id, "uploads", std::span(&ev, 1));
+  impl_->record(user, "job.upload", "job " + std::to_string(id) + " " + log_id + " log: " + std::to_string(u.bytes) +
+                                        " bytes, sha256 " + u.sha256 + ", " + std::to_string(u.epochs.size()) + " epochs");
+  impl_->prompt_cv.notify_all();
+  return out;
 }
 
 Registers& JobService::registers() { return impl_->registers; }

@@ -45,6 +45,7 @@ struct HttpResponse {
 struct RouterConfig {
   std::string web_root;                          ///< the built web UI (web/dist); "" → none
   std::size_t max_body_bytes = 1024 * 1024;      ///< body cap for /api (the sessions enforce it)
+  std::size_t max_upload_bytes = 256u << 20;     ///< body cap of a road-log upload (…/uploads/{log})
   std::chrono::hours idempotency_window{24};     ///< how long an Idempotency-Key is remembered (in the database)
   std::size_t idempotency_max_entries = 10'000;  ///< oldest keys are forgotten beyond this
 };
@@ -72,6 +73,9 @@ class Router {
   /// the response refusing the upgrade (401 without credentials, 403 for an Origin that
   /// does not match the Host).
   std::variant<Principal, HttpResponse> authorize_websocket(const HttpRequest& req);
+
+  /// The body cap of a request target: max_upload_bytes for a road-log upload, else max_body_bytes.
+  std::size_t body_limit_for(std::string_view target) const;
 
   /// 413 for a body over the limit (the session detects it while reading).
   HttpResponse payload_too_large(const HttpRequest& req) const;

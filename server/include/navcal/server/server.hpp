@@ -3,6 +3,7 @@
 // WebSocket session per /api/v1/ws client, all on `threads` io threads.
 // Beast/Asio live only in server/src/http/server.cpp (and, for the webhooks' HTTP
 // client, server/src/webhooks/http_post.cpp).
+#include <cstddef>
 #include <memory>
 #include <string>
 
@@ -18,6 +19,7 @@ struct ServerConfig {
   int port = 8080;                 ///< 0 = an ephemeral port (see Server::port())
   std::string web_root;            ///< the built web UI (web/dist)
   int threads = 2;                 ///< io threads, ≥ 1
+  std::size_t max_upload_bytes = 256u << 20;  ///< body cap of a road-log upload
 };
 
 class Server {

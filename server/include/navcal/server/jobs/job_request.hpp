@@ -4,6 +4,7 @@
 // request says exactly what was run.
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <array>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -90,6 +91,10 @@ struct BiasStabilityParams {
 /// repeated runs, each recorded for `record_s` after waiting `wait_s` from the
 /// start of the scenario (the terminal aligns and fixes meanwhile).
 struct NavRunParams {
+  /// How position and attitude are measured: "simulator" (§7.2.5.1, §7.2.6),
+  /// or "road" (§7.2.5.2): a drive logged by the terminal and a reference
+  /// system, the two logs uploaded to the job. Velocity runs on the simulator only.
+  std::string method = "simulator";
   int runs = 3;
   double wait_s = 180;          ///< §7.2.5.1 f, §7.2.7: 3 min after lock
   double record_s = 3600;       ///< position/attitude 1 h; velocity 15 min
@@ -104,6 +109,21 @@ struct OutageHoldParams {
   double aided_s = 900;                        ///< 15 min of joint simulation
   std::vector<double> after_s{60, 600, 3600};  ///< hold times after the cut
   double output_rate_hz = 10;                  ///< §7.2.8: 10 Hz
+  nlohmann::json to_json() const;
+};
+
+/// The road method (§7.2.5.2): the terminal's output point relative to the
+/// reference system's, and the reference's stated accuracy (1σ, the Type B
+/// inputs of the deviations). The defaults stand for a post-processed
+/// reference INS/RTK; give the values of the lab's reference system.
+struct RoadParams {
+  std::array<double, 3> lever_arm_body_m{0, 0, 0};  ///< reference body frame: x forward, y left, z up
+  std::array<double, 3> lever_arm_enu_m{0, 0, 0};   ///< a fixed E, N, U offset
+  std::array<double, 3> u_position_m{0.02, 0.02, 0.03};      ///< per ENU axis
+  std::array<double, 3> u_velocity_mps{0.01, 0.01, 0.01};    ///< per ENU axis
+  std::array<double, 3> u_attitude_deg{0.02, 0.01, 0.01};    ///< heading, pitch, roll
+  double u_time_tag_s = 0.001;   ///< alignment of the two logs' time scales
+  double u_lever_arm_m = 0.005;  ///< each measured lever-arm component
   nlohmann::json to_json() const;
 };
 
@@ -142,11 +162,12 @@ struct JobRequest {
   BiasParams bias;
   AccelParams accel;
   BiasStabilityParams bias_stability;
-  NavRunParams velocity{3, 180, 900, 200};
+  NavRunParams velocity{"simulator", 3, 180, 900, 200};
   NavRunParams position;
   NavRunParams attitude;
   OutageHoldParams outage_hold;
   SimulatorParams simulator;
+  RoadParams road;
   nlohmann::json to_json() const;   ///< normalised, defaults filled
   /// What the request shortens or leaves out against the specification, in
   /// words, for the job and its certificate (empty when it follows it).
@@ -154,12 +175,22 @@ struct JobRequest {
   bool has(Item item) const;
 };
 
-/// Whether the item runs on the simulator (velocity, position, attitude, outage_hold).
+/// Whether the item is one of the navigation items (velocity, position,
+/// attitude, outage_hold), measured on the simulator or on the road.
 bool is_simulator_item(Item item);
+/// Whether the job measures the item on the road (position, attitude with
+/// method "road"): from the two uploaded logs, not from simulator runs.
+bool is_road(const JobRequest& req, Item item);
+/// Whether the job has an item measured on the road.
+bool has_road_item(const JobRequest& req);
+/// Whether the job runs the item on the simulator.
+bool runs_on_simulator(const JobRequest& req, Item item);
+/// Whether the job has an item run on the simulator.
+bool has_simulator_run(const JobRequest& req);
 /// Whether the request has an item measured on the rate table.
 bool has_table_item(const JobRequest& req);
-/// Attitude has no runs of its own when the job measures position too: its
-/// runs (position's parameters) give both.
+/// Attitude has no runs of its own when the job measures position on the
+/// simulator too: its runs (position's parameters) give both.
 bool attitude_shares_position_runs(const JobRequest& req);
 /// The items in the order a station runs them: the checklist, the table items
 /// (their results feed the simulator's IMU model), then the simulator items.

@@ -4,7 +4,9 @@
 #include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "navcal/server/event_bus.hpp"
@@ -67,6 +69,17 @@ class JobService {
   /// 404 for an unknown job or prompt. Returns the prompt.
   nlohmann::json answer_prompt(std::int64_t id, const std::string& prompt_id, const std::string& answer,
                                const std::string& remark, const std::string& user);
+  /// POST /api/v1/jobs/{id}/uploads/{reference|terminal}: a road-test log as
+  /// the body, parsed (format "auto" detects it, or gpfpd, inspvax, sbg, nmea,
+  /// csv), stored as the record's `road.<log>` stream and described on its
+  /// `uploads` stream. `gps_week` dates an sbgCenter export (else the other
+  /// log's week is taken). 400 for a log that cannot be read, 404 for an
+  /// unknown job or log, 409 for a job without a road item, one that has
+  /// finished acquiring, or a log uploaded already (a record is never rewritten).
+  /// Returns {"job_id","log","stream","bytes","sha256","format","epochs",
+  /// "rejected_lines","first_rejection"?,"sbg_week"?,"t_first_ns","t_last_ns"}.
+  nlohmann::json upload_road_log(std::int64_t id, const std::string& log, std::string_view body, const std::string& format,
+                                 std::optional<long> gps_week, const std::string& user);
   /// Customers, terminals and standards (the routes call it directly).
   Registers& registers();
   /// GET /api/v1/stations → {"stations": [{"id","name","state","current_job", "devices": [...]}, …]}.

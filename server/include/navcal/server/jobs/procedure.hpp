@@ -111,6 +111,11 @@ struct ProcedureContext {
   /// `operator` stream); a prompt answered before a resume is not asked again.
   /// Throws JobCancelled / JobInterrupted while waiting.
   std::function<PromptAnswer(const Prompt&)> ask;
+  /// Waits in `awaiting_operator`, saying `what` the operator must do, until
+  /// `ready()` holds (checked whenever the job is woken, and four times a
+  /// second). Returns at once when it holds already. Throws JobCancelled /
+  /// JobInterrupted while waiting.
+  std::function<void(const std::string& what, const std::function<bool()>& ready)> await_operator;
   /// How long the terminal may stay silent (wall clock: a liveness check, never a duration).
   int terminal_silence_ms = 3000;
   /// The seq of the next step tagged on the record (unique within the job).
