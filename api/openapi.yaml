@@ -707,7 +707,7 @@ paths:
         the samples inside the record's steps. `terminal.nav.csv`,
         `simulator.truth.csv`, `road.reference.csv` and `road.terminal.csv` are
         navcal CSV (what `navcal analyze nav|outage|road` reads); the event
-        streams (`operator`, `uploads`) are `t_ns,event` rows. 404 names the
+        streams (`operator`, `environment`, `uploads`) are `t_ns,event` rows. 404 names the
         streams the job has.
       parameters:
         - $ref: '#/components/parameters/JobId'
@@ -734,6 +734,48 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+
+  /jobs/{id}/environment:
+    post:
+      tags: [jobs]
+      operationId: enterJobEnvironment
+      summary: Enters an environment reading for the job (role operator or above).
+      description: |
+        For a station without a sensor, or to end a hold: the reading goes on the
+        job's `environment` stream (with who entered it) and the audit log; a
+        job holding for its environment continues once the latest reading is
+        within (20 ± 3) °C and 30–85 % RH. 409 once the job has finished acquiring.
+      parameters:
+        - $ref: '#/components/parameters/JobId'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [temperature_c, humidity_pct]
+              properties:
+                temperature_c: {type: number, minimum: -40, maximum: 85}
+                humidity_pct: {type: number, minimum: 0, maximum: 100}
+      responses:
+        '201':
+          description: The reading as recorded.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job_id, temperature_c, humidity_pct, within]
+                properties:
+                  job_id: {type: integer, format: int64}
+                  temperature_c: {type: number}
+                  humidity_pct: {type: number}
+                  within: {type: boolean, description: Whether it is within the station's limits.}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
 
   /jobs/{id}/uploads/{log}:
     post:
@@ -1563,6 +1605,20 @@ components:
           maximum: 9
           default: 0
           description: Higher runs first on its station; first come first served within a priority.
+        environment:
+          type: object
+          additionalProperties: false
+          required: [temperature_c, humidity_pct]
+          description: |
+            The environment as entered (for a station without a sensor; a station
+            with one reads it before each item and simulator run). Outside
+            (20 ± 3) °C or 30–85 % RH (§6.1) the job holds in `awaiting_operator`
+            until a reading within is taken or entered, and the hold is a
+            deviation of the job. A table item on a station with neither is a
+            deviation too.
+          properties:
+            temperature_c: {type: number, minimum: -40, maximum: 85}
+            humidity_pct: {type: number, minimum: 0, maximum: 100}
 
     Job:
       type: object

@@ -19,6 +19,8 @@ add_library(navcal_drivers
   src/terminal_control.cpp
   # The GNSS/INS joint simulator behind NavSimulator: the GSIM/1 driver.
   src/gsim_simulator.cpp
+  # The lab's temperature and humidity transmitter on Modbus TCP.
+  src/modbus_environment_sensor.cpp
 )
 add_library(navcal::drivers ALIAS navcal_drivers)
 target_include_directories(navcal_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -40,11 +40,15 @@ constexpr const char* kUsage = R"(navcal — calibration service for GNSS/INS in
 Usage:
   navcal serve [--listen HOST:PORT] [--data-dir DIR] [--web-root DIR]
                [--virtual-speed N] [--virtual-terminal FILE] [--virtual-latitude-deg DEG]
-               [--virtual-stations N | --no-virtual-station] [--max-upload-mb N]
+               [--virtual-stations N | --no-virtual-station] [--stations FILE]
+               [--max-upload-mb N]
       Start the service (default http://127.0.0.1:8080, data in ./data) with the
       virtual station "virtual-1" running at N× real time (default 1);
       --virtual-stations N runs N independent ones, "virtual-1" … "virtual-N"
       (each its own devices, clock and queue; terminal seeds differ by one).
+      --stations FILE adds the hardware stations of a JSON file (README:
+      "Hardware stations"); with it, virtual stations run only when
+      --virtual-stations is given.
       --max-upload-mb caps a road-test log upload (default 256 MiB).
   navcal token create --data-dir DIR --role operator|reviewer|admin [--name NAME]
       Create an API bearer token (printed once; stored hashed).
@@ -176,7 +180,7 @@ int cmd_serve(int argc, char** argv) {
   using namespace navcal;
   auto f = parse_flags(argc, argv, 2,
                        {"--listen", "--data-dir", "--web-root", "--virtual-speed", "--virtual-terminal", "--virtual-latitude-deg",
-                        "--virtual-stations", "--max-upload-mb"},
+                        "--virtual-stations", "--max-upload-mb", "--stations"},
                        {"--no-virtual-station"});
   auto [host, port] = parse_listen(f.count("--listen") ? f["--listen"] : "127.0.0.1:8080");
   const fs::path data_dir = f.count("--data-dir") ? f["--data-dir"] : "data";
@@ -197,6 +201,15 @@ int cmd_serve(int argc, char** argv) {
     if (!(upload_mb >= 1 && upload_mb <= 4096 && upload_mb == std::floor(upload_mb)))
       throw UsageError("--max-upload-mb must be a whole number of MiB within 1…4096");
   }
+  std::vector<std::shared_ptr<server::jobs::Station>> hardware;
+  if (f.count("--stations")) {
+    try {
+      hardware = app::hardware_stations_from_json(read_file(f["--stations"]));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError("--stations " + f["--stations"] + ": " + e.what());
+    }
+  }
+  const bool run_virtual = !f.count("--no-virtual-station") && (!f.count("--stations") || f.count("--virtual-stations"));
   if (f.count("--no-virtual-station") && f.count("--virtual-stations"))
     throw UsageError("--no-virtual-station and --virtual-stations exclude each other");
 
@@ -217,7 +230,13 @@ int cmd_serve(int argc, char** argv) {
   server::jobs::JobService jobs(db, events);
 
   std::unique_ptr<app::VirtualStations> virtual_stations;
-  if (!f.count("--no-virtual-station")) {
+  for (auto& h : hardware) {
+    std::string devices;
+    for (const auto& d : h->devices) devices += (devices.empty() ? "" : ", ") + d.kind + " " + d.protocol + " at " + d.endpoint;
+    spdlog::info("hardware station {}: {}", h->id, devices);
+    jobs.add_station(h);
+  }
+  if (run_virtual) {
     drivers::emulators::VirtualStationConfig vc;
     vc.speed = speed;
     vc.latitude_rad = core::deg_to_rad(lat_deg);

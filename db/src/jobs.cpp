@@ -172,6 +172,18 @@ void JobRepository::set_progress(std::int64_t id, double progress, const std::st
   if (ids.empty()) throw DbError("cannot set the progress of job " + std::to_string(id) + ": no such job");
 }
 
+void JobRepository::add_deviation(std::int64_t id, const std::string& text) {
+  const auto ids = detail::with_purpose("recording a deviation of job " + std::to_string(id), [&] {
+    auto st = db_->prepare(
+        "UPDATE jobs SET revision = revision + 1, request_json = json_insert(CASE WHEN json_type(request_json, '$.deviations') "
+        "= 'array' THEN request_json ELSE json_set(request_json, '$.deviations', json('[]')) END, '$.deviations[#]', ?2) "
+        "WHERE id = ?1 RETURNING id");
+    st.bind(1, id).bind(2, text);
+    return returned_ids(st);
+  });
+  if (ids.empty()) throw DbError("cannot record a deviation of job " + std::to_string(id) + ": no such job");
+}
+
 std::vector<std::int64_t> JobRepository::mark_running_interrupted() {
   auto ids = detail::with_purpose("marking jobs left running as interrupted", [&] {
     auto st = db_->prepare(

@@ -11,6 +11,7 @@ add_library(navcal_emulators
   src/resting_plate.cpp
   src/terminal_navigator.cpp
   src/terminal_sdk.cpp
+  src/environment_emulator.cpp
   src/virtual_station.cpp
 )
 add_library(navcal::emulators ALIAS navcal_emulators)

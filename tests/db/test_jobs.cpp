@@ -3,6 +3,8 @@
 #include <chrono>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "test_support.hpp"
 
 namespace navcal::db::test {
@@ -37,6 +39,23 @@ TEST_F(JobsTest, CreateQueuesWithZeroProgress) {
   EXPECT_EQ(j->finished_at_ms, 0);
   EXPECT_FALSE(jobs.get(id + 1).has_value());
   EXPECT_THROW(jobs.create("", "{}", "alice"), DbError);
+}
+
+// Guards the deviations a running job adds (an environment hold): appended
+// in order to the stored request's list, created when the request has none.
+TEST_F(JobsTest, DeviationsAreAppendedToTheStoredRequest) {
+  const auto id = jobs.create("st1", R"({"items":["bias"],"deviations":["bias: dwell 30 s"]})", "alice");
+  const auto rev = jobs.get(id)->revision;
+  jobs.add_deviation(id, "environment: held 60 s");
+  jobs.add_deviation(id, "quote \" and ünïcode");
+  const auto j = nlohmann::json::parse(jobs.get(id)->request_json);
+  EXPECT_EQ(j["deviations"], nlohmann::json({"bias: dwell 30 s", "environment: held 60 s", "quote \" and ünïcode"}));
+  EXPECT_EQ(j["items"], nlohmann::json({"bias"}));
+  EXPECT_EQ(jobs.get(id)->revision, rev + 2);
+  const auto bare = jobs.create("st1", R"({"items":["bias"]})", "alice");
+  jobs.add_deviation(bare, "environment: held");
+  EXPECT_EQ(nlohmann::json::parse(jobs.get(bare)->request_json)["deviations"], nlohmann::json({"environment: held"}));
+  EXPECT_THROW(jobs.add_deviation(bare + 100, "x"), DbError);
 }
 
 TEST_F(JobsTest, LifecycleStampsStartAndFinish) {

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -24,7 +25,9 @@ namespace navcal::jobtest {
 
 struct JobBench {
   /// `speed`: virtual seconds per real second; `gyro`: the virtual terminal's truth.
-  JobBench(double speed, core::GyroErrorModel gyro, double latitude_deg = 39.9, core::AccelErrorModel accel = {}) {
+  /// `adjust` changes the station entry before it is registered (e.g. takes its environment sensor away).
+  JobBench(double speed, core::GyroErrorModel gyro, double latitude_deg = 39.9, core::AccelErrorModel accel = {},
+           const std::function<void(server::jobs::Station&)>& adjust = {}) {
     dir = std::filesystem::temp_directory_path() /
           ("navcal-jobtest-" + std::to_string(::getpid()) + "-" +
            std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
@@ -39,7 +42,9 @@ struct JobBench {
     vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
     vs->start();
     service = std::make_unique<server::jobs::JobService>(db, events);
-    service->add_station(app::virtual_station_entry(*vs));
+    auto entry = app::virtual_station_entry(*vs);
+    if (adjust) adjust(*entry);
+    service->add_station(entry);
   }
   ~JobBench() {
     service->shutdown();

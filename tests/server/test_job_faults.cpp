@@ -138,7 +138,7 @@ TEST_P(JobUnderDeviceFault, StepFailsNamingTheDeviceAndFaultTableRestsAndSamples
 
   // The samples the message says were kept are the ones in the database, and some were.
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(msg, m, std::regex(R"(\(([0-9]+) samples kept in the record\)$)"))) << msg;
+  ASSERT_TRUE(std::regex_search(msg, m, std::regex(R"(\(([0-9]+) samples(, [^()]*)? kept in the record\)$)"))) << msg;
   const std::int64_t kept = std::stoll(m[1].str());
   EXPECT_GT(kept, 0) << msg;
   db::SampleStore store(b.db);

@@ -141,7 +141,8 @@ TEST(ScaleFactorJob, DroppedTurntableLinkFailsSafely) {
   EXPECT_EQ(done["state"], "failed");
   const std::string msg = done["message"];
   EXPECT_NE(msg.find("turntable"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("samples kept"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("samples"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("kept in the record"), std::string::npos) << msg;
   // The table's own safety (dropped connection while moving / watchdog) brings it to rest.
   b.wait_inner_rate([](double w) { return std::abs(w) <= 1e-9; }, std::chrono::seconds(10));
   EXPECT_NEAR(b.vs->turntable().axis_truth(0).rate_radps, 0.0, 1e-9);

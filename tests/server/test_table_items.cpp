@@ -154,10 +154,12 @@ TEST(JobRecord, StepsStreamsAndAWindowOfTheCsv) {
   }
 
   const json streams = b.service->streams(id);
-  ASSERT_EQ(streams["streams"].size(), 1u);
-  EXPECT_EQ(streams["streams"][0]["name"], "terminal.imu");
-  EXPECT_EQ(streams["streams"][0]["count"], db::SampleStore(b.db).count_imu(id, "terminal.imu"));
-  EXPECT_EQ(streams["streams"][0]["sha256"], streams["record_sha256"]) << "one stream: its hash is the record's";
+  ASSERT_EQ(streams["streams"].size(), 2u) << streams.dump();
+  EXPECT_EQ(streams["streams"][0]["name"], "environment") << "read from the station's transmitter before the item";
+  EXPECT_EQ(streams["streams"][0]["count"], 1);
+  EXPECT_EQ(streams["streams"][1]["name"], "terminal.imu");
+  EXPECT_EQ(streams["streams"][1]["count"], db::SampleStore(b.db).count_imu(id, "terminal.imu"));
+  EXPECT_NE(streams["streams"][1]["sha256"], streams["record_sha256"]) << "the record's hash covers both streams";
 
   const auto lines = [](const std::string& csv) { return std::count(csv.begin(), csv.end(), '\n'); };
   const std::string all = b.service->stream_csv(id, "terminal.imu", std::numeric_limits<std::int64_t>::min(),
@@ -285,3 +287,4 @@ TEST(TableItems, BiasStabilityFromAStaticRecord) {
   EXPECT_EQ(steps[0].kind, "static");
   EXPECT_NEAR(core::seconds_between(steps[0].t_start_ns, steps[0].t_end_ns), 300.0, 0.05);
 }
+

@@ -240,7 +240,8 @@ TEST(ServeCalibration, FirstOnTwoStationsThenSubsequentThroughTheApi) {
   ASSERT_EQ(r.status, 201) << r.body;
   const std::int64_t later = r.j()["id"];
   EXPECT_EQ(r.j()["items"], json::parse(R"(["appearance","velocity","position","attitude","outage_hold"])"));
-  for (const auto& d : r.j()["deviations"]) EXPECT_EQ(d.get<std::string>().rfind("simulator:", 0), std::string::npos) << d;
+  const json later_deviations = r.j()["deviations"];  // a local: a range over a temporary's member dangles
+  for (const auto& d : later_deviations) EXPECT_EQ(d.get<std::string>().rfind("simulator:", 0), std::string::npos) << d;
   json job;
   const auto later_deadline = std::chrono::steady_clock::now() + std::chrono::minutes(10);
   do {

@@ -198,9 +198,10 @@ TEST(ServeSystem, TwoVirtualStationsQueuesAndPriorities) {
   ASSERT_EQ(steps.size(), 36u) << steps.dump(2);
   EXPECT_EQ(steps[0]["kind"], "rate");
   const json streams = call(http::verb::get, base + "/streams").j()["streams"];
-  ASSERT_EQ(streams.size(), 1u);
-  EXPECT_EQ(streams[0]["name"], "terminal.imu");
-  EXPECT_EQ(streams[0]["sha256"].get<std::string>().size(), 64u);
+  ASSERT_EQ(streams.size(), 2u) << streams.dump() << ": the IMU samples and the environment readings";
+  EXPECT_EQ(streams[0]["name"], "environment");
+  EXPECT_EQ(streams[1]["name"], "terminal.imu");
+  EXPECT_EQ(streams[1]["sha256"].get<std::string>().size(), 64u);
   const auto window = call(http::verb::get, base + "/streams/terminal.imu.csv?from_ns=" +
                                                 std::to_string(steps[1]["t_start_ns"].get<std::int64_t>()) +
                                                 "&to_ns=" + std::to_string(steps[1]["t_end_ns"].get<std::int64_t>()));
@@ -271,8 +272,10 @@ TEST(ServeSystem, KillNineDuringARecordingThenResume) {
   ASSERT_GE(steps_before, 1u);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   const json streams_before = call(http::verb::get, base + "/streams").j()["streams"];
-  ASSERT_EQ(streams_before.size(), 1u);
-  const std::int64_t committed = streams_before[0]["count"];
+  std::int64_t committed = -1;
+  for (const auto& s : streams_before)
+    if (s["name"] == "terminal.imu") committed = s["count"];
+  ASSERT_GE(committed, 0) << streams_before.dump();
   steps_before = call(http::verb::get, base + "/steps").j()["steps"].size();
   ASSERT_LT(steps_before, 4u) << "the kill falls inside the recording";
   srv->kill9();
@@ -281,7 +284,14 @@ TEST(ServeSystem, KillNineDuringARecordingThenResume) {
   srv = std::make_unique<Server>(dir, slow, /*first_start=*/false);
   json job = call(http::verb::get, base).j();
   ASSERT_EQ(job["state"], "interrupted") << job.dump(2);
-  EXPECT_GE(call(http::verb::get, base + "/streams").j()["streams"][0]["count"].get<std::int64_t>(), committed)
+  // The IMU samples of the record (beside the environment readings).
+  const auto imu_count = [&] {
+    const json streams = call(http::verb::get, base + "/streams").j()["streams"];
+    for (const auto& s : streams)
+      if (s["name"] == "terminal.imu") return s["count"].get<std::int64_t>();
+    return std::int64_t{-1};
+  };
+  EXPECT_GE(imu_count(), committed)
       << "no committed sample is lost";
   EXPECT_EQ(call(http::verb::get, base + "/steps").j()["steps"].size(), steps_before);
 
@@ -294,7 +304,7 @@ TEST(ServeSystem, KillNineDuringARecordingThenResume) {
   } while (job["state"] != "done" && job["state"] != "failed" && std::chrono::steady_clock::now() < deadline);
   ASSERT_EQ(job["state"], "done") << job.dump(2) << srv->diagnostics();
   EXPECT_EQ(call(http::verb::get, base + "/steps").j()["steps"].size(), 4u);
-  EXPECT_GT(call(http::verb::get, base + "/streams").j()["streams"][0]["count"].get<std::int64_t>(), committed);
+  EXPECT_GT(imu_count(), committed);
   const json rows = call(http::verb::get, base + "/results").j()["results"];
   ASSERT_EQ(rows.size(), 3u) << rows.dump(2);
   // The bias's U is Type A (the terminal's ARW over the dwells), a 95 % interval

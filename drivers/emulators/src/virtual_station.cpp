@@ -25,6 +25,7 @@ VirtualStation::VirtualStation(VirtualStationConfig cfg) : cfg_(std::move(cfg)) 
   turntable_->on_motion([t = terminal_.get()](const PlateMotion& m) { t->on_plate_motion(m); });
   simulator_ = std::make_unique<GsimEmulator>(cfg_.simulator, clock_);
   simulator_->set_feed(terminal_->feed());
+  environment_ = std::make_unique<EnvironmentEmulator>(cfg_.environment);
   fixture_ = std::make_unique<VirtualFixture>(*terminal_);
 }
 
@@ -37,6 +38,12 @@ void VirtualStation::start() {
     turntable_->start();
     try {
       simulator_->start();
+      try {
+        environment_->start();
+      } catch (...) {
+        simulator_->stop();
+        throw;
+      }
     } catch (...) {
       turntable_->stop();
       throw;
@@ -51,6 +58,7 @@ void VirtualStation::start() {
 void VirtualStation::stop() noexcept {
   if (!started_) return;
   // The producers first: no more motion or simulator feed reaches the terminal.
+  environment_->stop();
   simulator_->stop();
   turntable_->stop();
   terminal_->stop();

@@ -342,7 +342,7 @@ std::variant<Principal, HttpResponse> Router::authorize_websocket(const HttpRequ
 struct Router::Route {
   enum Id {
     none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_record, job_cancel,
-    job_steps, job_streams, job_stream_csv, job_resume, job_close, job_prompts, job_prompt, job_upload, register_list,
+    job_steps, job_streams, job_stream_csv, job_resume, job_close, job_prompts, job_prompt, job_upload, job_environment, register_list,
     register_entry, ws
   } id = none;
   std::string allow;  ///< the Allow header: methods this path accepts
@@ -390,6 +390,8 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     rt = {Route::job_prompts, "GET, HEAD", std::string(seg[1])};
   else if (n == 4 && is(0, "jobs") && param_ok && is(2, "prompts") && !seg[3].empty())
     rt = {Route::job_prompt, "POST", std::string(seg[1])};
+  else if (n == 3 && is(0, "jobs") && param_ok && is(2, "environment"))
+    rt = {Route::job_environment, "POST", std::string(seg[1])};
   else if (n == 4 && is(0, "jobs") && param_ok && is(2, "uploads") && !seg[3].empty())
     rt = {Route::job_upload, "POST", std::string(seg[1])};
   else if (n == 1 && jobs::is_register(std::string(seg[0]))) rt = {Route::register_list, "GET, HEAD, POST", ""};
@@ -490,6 +492,7 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
     case Route::job_prompts:
     case Route::job_prompt:
     case Route::job_upload:
+    case Route::job_environment:
     case Route::job_cancel: {
       auto id = id_of(rt.param);
       if (auto* r = std::get_if<HttpResponse>(&id)) {
@@ -537,6 +540,27 @@ HttpResponse Router::dispatch(const HttpRequest& req, std::string_view path, std
       }
       if (auto denied = need_operator()) return std::move(*denied);
       if (rt.id == Route::job_resume) return json_response(200, jobs_.resume(job_id, who.name));
+      if (rt.id == Route::job_environment) {
+        auto body = parse_object_body(req);
+        if (auto* r = std::get_if<HttpResponse>(&body)) return std::move(*r);
+        const json& b = std::get<json>(body);
+        for (auto it = b.begin(); it != b.end(); ++it)
+          if (it.key() != "temperature_c" && it.key() != "humidity_pct")
+            return problem(400, "Bad Request", "unknown field '" + it.key() + "' (allowed here: temperature_c, humidity_pct)",
+                           "/" + it.key(), path);
+        double v[2] = {0, 0};
+        const std::pair<const char*, std::pair<double, double>> fields[2] = {{"temperature_c", {-40, 85}}, {"humidity_pct", {0, 100}}};
+        for (int i = 0; i < 2; ++i) {
+          const auto f = b.find(fields[i].first);
+          if (f == b.end() || !f->is_number() || !(f->get<double>() >= fields[i].second.first && f->get<double>() <= fields[i].second.second))
+            return problem(400, "Bad Request",
+                           std::string("'") + fields[i].first + "' is required: a number within " + json(fields[i].second.first).dump() +
+                               "…" + json(fields[i].second.second).dump(),
+                           std::string("/") + fields[i].first, path);
+          v[i] = f->get<double>();
+        }
+        return json_response(201, jobs_.enter_environment(job_id, v[0], v[1], who.name));
+      }
       if (rt.id == Route::job_upload) {
         const std::string format = query_param(query, "format").value_or("auto");
         std::optional<long> gps_week;

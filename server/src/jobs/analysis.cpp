@@ -76,7 +76,7 @@ std::string notes_of(const core::TurntableAnalysis& a) {
 
 }  // namespace
 
-core::Site site_of(const Station& station) { return core::Site{station.latitude_rad, station.height_m, std::nullopt}; }
+core::Site site_of(const Station& station) { return core::Site{station.latitude_rad, station.height_m, station.measured_g_mps2}; }
 
 core::TurntableAnalysisOptions turntable_options_of(const Station& station) {
   core::TurntableAnalysisOptions o;

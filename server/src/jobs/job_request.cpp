@@ -284,6 +284,7 @@ json JobRequest::to_json() const {
   for (auto i : items) ids.push_back(std::string(to_string(i)));
   json out = {{"station", station}, {"items", ids}, {"params", params}, {"priority", priority}, {"deviations", deviations()}};
   if (kind) out["kind"] = std::string(to_string(*kind));
+  if (environment) out["environment"] = {{"temperature_c", environment->temperature_c}, {"humidity_pct", environment->humidity_pct}};
   if (customer > 0) out["customer"] = customer;
   if (terminal > 0) out["terminal"] = terminal;
   return out;
@@ -291,7 +292,7 @@ json JobRequest::to_json() const {
 
 JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
   if (!body.is_object()) bad("", "the request body must be a JSON object");
-  reject_unknown_keys(body, "", {"station", "kind", "customer", "terminal", "items", "params", "priority"});
+  reject_unknown_keys(body, "", {"station", "kind", "customer", "terminal", "items", "params", "priority", "environment"});
   JobRequest r;
 
   if (!body.contains("station")) bad("/station", "missing: the id of the station to run on (see GET /api/v1/stations)");
@@ -343,6 +344,16 @@ JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
     if (!p.is_number_integer() || p.get<std::int64_t>() < 0 || p.get<std::int64_t>() > 9)
       bad("/priority", "must be a whole number 0…9 (higher runs first), got " + p.dump());
     r.priority = p.get<int>();
+  }
+
+  if (body.contains("environment")) {
+    const json& e = body["environment"];
+    if (!e.is_object()) bad("/environment", "must be an object {\"temperature_c\", \"humidity_pct\"}");
+    reject_unknown_keys(e, "/environment", {"temperature_c", "humidity_pct"});
+    for (const char* k : {"temperature_c", "humidity_pct"})
+      if (!e.contains(k)) bad(std::string("/environment/") + k, "missing: the environment needs both temperature_c and humidity_pct");
+    r.environment = EnvironmentEntry{number_in(e["temperature_c"], "/environment/temperature_c", -40, 85, "°C"),
+                                     number_in(e["humidity_pct"], "/environment/humidity_pct", 0, 100, "% RH")};
   }
 
   json params = body.value("params", json::object());

@@ -152,7 +152,7 @@ struct JobService::Impl {
       }
       std::string out = std::to_string(imu) + " samples";
       if (nav) out += ", " + std::to_string(nav) + " navigation epochs";
-      if (ev) out += ", " + std::to_string(ev) + " events";
+      if (ev) out += ", " + std::to_string(ev) + (ev == 1 ? " event" : " events");
       return out;
     } catch (const std::exception& e) {
       return std::string("a record that cannot be read (") + e.what() + ")";
@@ -352,8 +352,97 @@ struct JobService::Impl {
       current = "running";
       publish_job(job.id);
     };
+    // The environment (§6.1), read before each item and simulator run; outside
+    // the station's limits the job holds until it is back within them.
+    const EnvironmentLimits& lim = st.environment_limits;
+    const auto reading_text = [](const drivers::EnvironmentReading& r) {
+      char b[96];
+      std::snprintf(b, sizeof b, "%.1f °C, %.1f %% RH", r.temperature_c, r.humidity_pct);
+      return std::string(b);
+    };
+    const std::string limits_text = [&] {
+      char b[128];
+      std::snprintf(b, sizeof b, "%g °C … %g °C, %g %% … %g %% RH", lim.temperature_min_c, lim.temperature_max_c,
+                    lim.humidity_min_pct, lim.humidity_max_pct);
+      return std::string(b);
+    }();
+    bool sensor_failed = false;
+    if (samples.count(job.id, "environment") == 0) {
+      if (req.environment)
+        record_event("environment", {{"kind", "entered"}, {"by", job.created_by}, {"temperature_c", req.environment->temperature_c},
+                                     {"humidity_pct", req.environment->humidity_pct}});
+      else if (!st.make_environment_sensor && has_table_item(req))
+        jobs.add_deviation(job.id, "environment: neither measured nor entered (§6.1: " + limits_text + ")");
+    }
+    using Reading = std::pair<drivers::EnvironmentReading, std::string>;  // the reading and its source
+    auto read_environment = [&]() -> std::optional<Reading> {
+      if (st.make_environment_sensor && !sensor_failed) {
+        try {
+          auto& s = devices.environment();
+          return Reading{s.read(), s.name()};
+        } catch (const drivers::DeviceError& e) {
+          // A failed sensor does not end a calibration: it is recorded, and the entered readings (if any) count.
+          sensor_failed = true;
+          record_event("environment", {{"kind", "sensor_error"}, {"error", e.what()}});
+          jobs.add_deviation(job.id, std::string("environment: the sensor failed (") + e.what() + "); not measured from then on");
+          publish_job(job.id);
+        }
+      }
+      std::optional<Reading> entered;
+      for (const auto& e : samples.read_events(job.id, "environment")) {
+        const json j = json::parse(e.json, nullptr, false);
+        if (j.is_object() && j.value("kind", "") == "entered")
+          entered = Reading{{j["temperature_c"].get<double>(), j["humidity_pct"].get<double>()}, "entered by " + j.value("by", "")};
+      }
+      return entered;
+    };
+    auto record_reading = [&](const Reading& r, const std::string& what) {
+      record_event("environment", {{"kind", "reading"}, {"source", r.second}, {"temperature_c", r.first.temperature_c},
+                                   {"humidity_pct", r.first.humidity_pct}, {"before", what}});
+    };
+    auto check_environment = [&](const std::string& what) {
+      auto r = read_environment();
+      if (!r) return;
+      record_reading(*r, what);
+      if (lim.admits(r->first)) return;
+      const std::string why = reading_text(r->first) + " is outside " + limits_text + " (§6.1)";
+      const auto t0 = gps_time_now_ns();
+      const auto w0 = Clock::now();
+      if (!jobs.transition(job.id, current, "awaiting_operator",
+                           "holding before " + what + ": " + why + "; it continues once the environment is back within" +
+                               (st.make_environment_sensor ? "" : " (enter a reading: POST /api/v1/jobs/" + std::to_string(job.id) + "/environment)")))
+        throw std::runtime_error("the job left '" + current + "' while its station held it");
+      current = "awaiting_operator";
+      publish_job(job.id);
+      for (;;) {
+        check_continue();
+        {
+          std::unique_lock lk(m);
+          prompt_cv.wait_for(lk, std::chrono::seconds(1));
+        }
+        check_continue();
+        auto now = read_environment();
+        if (!now) break;  // the sensor failed and nothing was entered: recorded as a deviation already
+        if (now->first.temperature_c != r->first.temperature_c || now->first.humidity_pct != r->first.humidity_pct ||
+            now->second != r->second)
+          record_reading(*now, what);
+        r = now;
+        if (lim.admits(r->first)) break;
+      }
+      const double held_s = std::chrono::duration<double>(Clock::now() - w0).count();
+      if (!jobs.transition(job.id, "awaiting_operator", "running", "the environment is back within " + limits_text))
+        throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
+      current = "running";
+      record_event("environment", {{"kind", "hold"}, {"before", what}, {"from_ns", t0}, {"to_ns", gps_time_now_ns()}, {"held_s", held_s},
+                                   {"reason", why}});
+      char held[32];
+      std::snprintf(held, sizeof held, "%.0f", held_s);
+      jobs.add_deviation(job.id, "environment: held " + std::string(held) + " s before " + what + ": " + why);
+      publish_job(job.id);
+    };
     try {
       ProcedureContext ctx{job.id, st, devices, recorder, steps, samples, progress, check_continue, live, ask, await_operator};
+      ctx.check_environment = check_environment;
       // A resumed job: the steps it completed before the interruption are kept and skipped.
       ctx.steps_done_before = static_cast<int>(steps.for_job(job.id).size());
       ctx.next_step_seq = 0;
@@ -398,6 +487,8 @@ struct JobService::Impl {
         const PhaseProgress item_progress = [&](double f, const std::string& m) {
           progress(total_s > 0 ? (done_s + std::clamp(f, 0.0, 1.0) * item_s) / total_s : 0.0, label + ": " + m);
         };
+        // The road logs were taken elsewhere; the simulator checks before each of its runs.
+        if (!is_road(req, item) && !runs_on_simulator(req, item)) check_environment(label);
         switch (item) {
           case Item::Appearance: run_appearance(ctx, item_progress); break;
           case Item::ScaleFactor: run_scale_factor(ctx, req.scale_factor, item_progress); break;
@@ -816,6 +907,26 @@ nlohmann::json JobService::upload_road_log(std::int64_t id, const std::string& l
                                         " bytes, sha256 " + u.sha256 + ", " + std::to_string(u.epochs.size()) + " epochs");
   impl_->prompt_cv.notify_all();
   return out;
+}
+
+nlohmann::json JobService::enter_environment(std::int64_t id, double temperature_c, double humidity_pct, const std::string& user) {
+  const auto j = impl_->jobs.get(id);
+  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (j->state != "queued" && j->state != "running" && j->state != "awaiting_operator" && j->state != "interrupted")
+    throw ApiError(409, "Job has finished acquiring", "job " + std::to_string(id) + " is " + j->state + ": its record is closed");
+  EnvironmentLimits limits;
+  {
+    std::lock_guard lk(impl_->m);
+    if (auto it = impl_->stations.find(j->station); it != impl_->stations.end()) limits = it->second->station->environment_limits;
+  }
+  const json e = {{"kind", "entered"}, {"by", user}, {"temperature_c", temperature_c}, {"humidity_pct", humidity_pct}};
+  const db::SampleStore::Event ev{gps_time_now_ns(), e.dump()};
+  impl_->samples.append_events(id, "environment", std::span(&ev, 1));
+  impl_->record(user, "job.environment", "job " + std::to_string(id) + ": " + json(temperature_c).dump() + " °C, " +
+                                             json(humidity_pct).dump() + " % RH entered");
+  impl_->prompt_cv.notify_all();
+  return {{"job_id", id}, {"temperature_c", temperature_c}, {"humidity_pct", humidity_pct},
+          {"within", limits.admits({temperature_c, humidity_pct})}};
 }
 
 Registers& JobService::registers() { return impl_->registers; }

@@ -3,6 +3,8 @@
 // terminal's time tags, and names the device and the fault when it fails.
 #include "navcal/server/jobs/phases.hpp"
 
+#include <cctype>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -194,7 +196,16 @@ GpsTimeNs gps_time_now_ns() {
 void mount_phase(ProcedureContext& ctx, const std::string& orient) {
   ctx.table().stop_all();
   wait_for_rest(ctx, orient, 120);
-  ctx.fixture().mount(*core::parse_axis_up(orient));
+  if (ctx.station.fixture) {
+    ctx.fixture().mount(*core::parse_axis_up(orient));
+  } else {
+    // A hardware station: the operator re-mounts the terminal while the table rests.
+    std::string axis = orient;
+    axis[1] = static_cast<char>(std::toupper(static_cast<unsigned char>(axis[1])));
+    ctx.ask({"mount." + std::to_string(ctx.next_step_seq) + "." + orient,
+             "Mount the terminal with its " + axis + " axis up on the rate table (the table is at rest), then answer \"mounted\".",
+             {"mounted"}});
+  }
   ctx.table().prepare(TableAxis::Inner);
 }
 

@@ -132,11 +132,20 @@ drivers::TerminalControl& JobDevices::control() {
   return *control_;
 }
 
+drivers::EnvironmentSensor& JobDevices::environment() {
+  if (!environment_) {
+    if (!station_.make_environment_sensor) throw std::logic_error("station " + station_.id + " has no environment sensor");
+    environment_ = station_.make_environment_sensor();
+  }
+  return *environment_;
+}
+
 bool JobDevices::table_link_lost() const {
   return table_ && table_->link_state() == drivers::LinkState::LinkLost;
 }
 
 void JobDevices::release() noexcept {
+  environment_.reset();
   if (simulator_) {
     simulator_->stop();  // scenario stopped, every signal off
     simulator_->close();

@@ -51,6 +51,7 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
     return;
   }
   const std::string what = std::string(to_string(r.item)) + " run " + std::to_string(r.run);
+  if (ctx.check_environment) ctx.check_environment(what);
   progress(0.0, what + ": reading the terminal's clock");
   auto& control = ctx.devices.control();
   auto& term = ctx.terminal();

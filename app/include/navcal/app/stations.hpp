@@ -25,6 +25,21 @@ nlohmann::json validation_truth(const drivers::emulators::VirtualTerminalConfig&
 /// `vs` must be started and must outlive the entry.
 std::shared_ptr<server::jobs::Station> virtual_station_entry(drivers::emulators::VirtualStation& vs);
 
+/// The hardware stations of a `navcal serve --stations FILE` file (JSON):
+///   {"stations": [{"id", "name"?, "latitude_deg", "longitude_deg"?, "height_m",
+///     "measured_g_mps2"?, "inner_rate_limit_dps"?,
+///     "turntable"?: {"host", "port"?, "unit_id"?, "response_timeout_ms"?},
+///     "terminal": {"link": "tcp", "host", "port"} | {"link": "serial", "device", "baud"?},
+///     "imu_rate_hz"?, "control"?: {"host", "port"},
+///     "simulator"?: {"host", "port"?},
+///     "environment"?: {"host", "port"?, "unit_id"?, "registers"?: "input"|"holding",
+///                      "temperature_register"?, "humidity_register"?,
+///                      "temperature_scale_c"?, "humidity_scale_pct"?}}]}
+/// A hardware station has no self-mounting fixture: each re-mount is an
+/// operator prompt. Throws std::invalid_argument naming the field as a JSON
+/// pointer ("/stations/0/terminal/baud: …") for anything wrong.
+std::vector<std::shared_ptr<server::jobs::Station>> hardware_stations_from_json(const std::string& text);
+
 /// N independent virtual stations, "virtual-1" … "virtual-N": each its own
 /// world, clock, devices on their own loopback ports, and terminal seed
 /// (the base config's seed + i − 1), so their records differ.

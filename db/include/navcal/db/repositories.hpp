@@ -53,6 +53,10 @@ class JobRepository {
   int queued_count(const std::string& station) const;
   void set_state(std::int64_t id, const std::string& state, const std::string& message);
   void set_progress(std::int64_t id, double progress, const std::string& message);
+  /// Appends a deviation from the specification that arose while the job ran
+  /// (an environment hold) to the stored request's "deviations"; DbError for
+  /// an unknown job.
+  void add_deviation(std::int64_t id, const std::string& text);
   /// At start-up: every job a runner held (`running`, `awaiting_operator`,
   /// `analysing`) becomes `interrupted` (returns their ids).
   std::vector<std::int64_t> mark_running_interrupted();

@@ -146,6 +146,13 @@ std::string_view to_string(CalibrationKind k);
 /// checklist and the simulator items.
 const std::vector<Item>& items_of(CalibrationKind k);
 
+/// The environment as entered with the request, for a station without a
+/// sensor (SPEC §6.1); edge units in the names.
+struct EnvironmentEntry {
+  double temperature_c = 0;
+  double humidity_pct = 0;
+};
+
 struct JobRequest {
   std::string station;
   /// The kind of calibration; absent for a job of single items.
@@ -168,6 +175,7 @@ struct JobRequest {
   OutageHoldParams outage_hold;
   SimulatorParams simulator;
   RoadParams road;
+  std::optional<EnvironmentEntry> environment;
   nlohmann::json to_json() const;   ///< normalised, defaults filled
   /// What the request shortens or leaves out against the specification, in
   /// words, for the job and its certificate (empty when it follows it).

@@ -80,6 +80,11 @@ class JobService {
   /// "rejected_lines","first_rejection"?,"sbg_week"?,"t_first_ns","t_last_ns"}.
   nlohmann::json upload_road_log(std::int64_t id, const std::string& log, std::string_view body, const std::string& format,
                                  std::optional<long> gps_week, const std::string& user);
+  /// POST /api/v1/jobs/{id}/environment {"temperature_c", "humidity_pct"}: a
+  /// reading entered by a person (a station without a sensor, or to end a
+  /// hold), recorded on the `environment` stream and audited; 409 for a
+  /// finished job. Returns {"job_id", "temperature_c", "humidity_pct", "within"}.
+  nlohmann::json enter_environment(std::int64_t id, double temperature_c, double humidity_pct, const std::string& user);
   /// Customers, terminals and standards (the routes call it directly).
   Registers& registers();
   /// GET /api/v1/stations → {"stations": [{"id","name","state","current_job", "devices": [...]}, …]}.

@@ -66,6 +66,7 @@ class JobDevices {
   drivers::Fixture& fixture();
   drivers::NavSimulator& simulator();
   drivers::TerminalControl& control();
+  drivers::EnvironmentSensor& environment();  ///< throws DeviceError (or std::logic_error: none)
   /// Whether the table was connected and its link is now lost.
   bool table_link_lost() const;
   void release() noexcept;
@@ -76,6 +77,7 @@ class JobDevices {
   std::unique_ptr<drivers::TerminalLink> terminal_;
   std::unique_ptr<drivers::NavSimulator> simulator_;
   std::unique_ptr<drivers::TerminalControl> control_;
+  std::unique_ptr<drivers::EnvironmentSensor> environment_;
   bool control_changed_ = false;  ///< the job switched the terminal's IMU or output: restore them
 };
 
@@ -116,6 +118,11 @@ struct ProcedureContext {
   /// second). Returns at once when it holds already. Throws JobCancelled /
   /// JobInterrupted while waiting.
   std::function<void(const std::string& what, const std::function<bool()>& ready)> await_operator;
+  /// Reads the environment before `what` (an item, a run) and records it on the
+  /// `environment` stream; outside the station's limits the job holds
+  /// (awaiting_operator) until it is back within them, and the hold is
+  /// recorded as a deviation. Throws JobCancelled / JobInterrupted while holding.
+  std::function<void(const std::string& what)> check_environment;
   /// How long the terminal may stay silent (wall clock: a liveness check, never a duration).
   int terminal_silence_ms = 3000;
   /// The seq of the next step tagged on the record (unique within the job).

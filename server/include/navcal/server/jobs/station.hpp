@@ -5,11 +5,13 @@
 // loopback devices — the procedures cannot tell the difference).
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "navcal/core/record_compare.hpp"
 #include "navcal/core/scale_factor.hpp"
+#include "navcal/drivers/environment_sensor.hpp"
 #include "navcal/drivers/fixture.hpp"
 #include "navcal/drivers/nav_simulator.hpp"
 #include "navcal/drivers/terminal_control.hpp"
@@ -24,6 +26,16 @@ struct DeviceInfo {
   std::string endpoint;  ///< "127.0.0.1:40123"
 };
 
+/// The environment a calibration runs in (SPEC §6.1): (20 ± 3) °C, 30 %–85 % RH.
+struct EnvironmentLimits {
+  double temperature_min_c = 17, temperature_max_c = 23;
+  double humidity_min_pct = 30, humidity_max_pct = 85;
+  bool admits(const drivers::EnvironmentReading& r) const {
+    return r.temperature_c >= temperature_min_c && r.temperature_c <= temperature_max_c && r.humidity_pct >= humidity_min_pct &&
+           r.humidity_pct <= humidity_max_pct;
+  }
+};
+
 struct Station {
   std::string id;        ///< "virtual-1"
   std::string name;      ///< "Virtual station 1"
@@ -33,6 +45,8 @@ struct Station {
   double latitude_rad = 0;   ///< the lab's latitude (earth rate on the vertical axis)
   double longitude_rad = 0;  ///< where the default simulator scenario starts
   double height_m = 0;
+  /// The lab's measured g [m/s²]; empty: WGS-84 normal gravity at the station.
+  std::optional<double> measured_g_mps2;
   /// The simulator's truth as a reference (1σ): the Type B inputs of the
   /// navigation results. Defaults: position 0.01 m per axis (§6.3.2, the
   /// pseudorange error), velocity 0.001 m/s, attitude 0.001°, time tags 1 µs.
@@ -56,6 +70,10 @@ struct Station {
   std::function<std::unique_ptr<drivers::NavSimulator>()> make_simulator;
   /// The terminal's SDK control link (its IMU source and output), empty when none.
   std::function<std::unique_ptr<drivers::TerminalControl>()> make_terminal_control;
+  /// The lab's temperature and humidity sensor (empty when the station has
+  /// none: the readings are then entered with the job or while it holds).
+  std::function<std::unique_ptr<drivers::EnvironmentSensor>()> make_environment_sensor;
+  EnvironmentLimits environment_limits;
   /// The terminal's raw IMU output rate [Hz], restored after a simulator item.
   double terminal_imu_rate_hz = 200;
 

@@ -12,6 +12,7 @@
 #include <memory>
 #include <string>
 
+#include "navcal/drivers/emulators/environment_emulator.hpp"
 #include "navcal/drivers/emulators/gsim_emulator.hpp"
 #include "navcal/drivers/emulators/turntable_emulator.hpp"
 #include "navcal/drivers/emulators/virtual_clock.hpp"
@@ -29,6 +30,7 @@ struct VirtualStationConfig {
   TurntableEmulatorConfig turntable;   ///< host/port default to loopback, ephemeral
   VirtualTerminalConfig terminal;      ///< latitude/longitude/height are overwritten with the station's
   GsimEmulatorConfig simulator;        ///< host/ports default to loopback, ephemeral
+  EnvironmentEmulatorConfig environment;  ///< the lab's air (a Modbus TCP T/RH transmitter)
   /// The clock starts at GPS time now, or at this time tag if it is later: a
   /// station restarted after running ahead of real time continues from the
   /// last time tag it recorded, so a record never sees time go backwards (a
@@ -64,6 +66,8 @@ class VirtualStation {
   TurntableEmulator& turntable() { return *turntable_; }
   VirtualTerminal& terminal() { return *terminal_; }
   GsimEmulator& simulator() { return *simulator_; }
+  EnvironmentEmulator& environment() { return *environment_; }
+  std::string environment_endpoint() const { return environment_->endpoint(); }
   Fixture& fixture() { return *fixture_; }
   std::string turntable_endpoint() const { return turntable_->endpoint(); }
   std::string terminal_endpoint() const { return terminal_->endpoint(); }
@@ -78,6 +82,7 @@ class VirtualStation {
   std::unique_ptr<VirtualTerminal> terminal_;
   std::unique_ptr<TurntableEmulator> turntable_;
   std::unique_ptr<GsimEmulator> simulator_;
+  std::unique_ptr<EnvironmentEmulator> environment_;
   std::unique_ptr<VirtualFixture> fixture_;
   bool started_ = false;
 };
