@@ -1651,8 +1651,24 @@ components:
           description: Raised by every change of the job; of two snapshots of one job, the one with the higher revision is the newer.
         deviations:
           type: array
-          description: What the request shortens or leaves out against the specification, in words.
+          description: What the request shortens or leaves out against the specification, in words, and what arose while it ran (an environment hold, a failed sensor).
           items: {type: string}
+        plan:
+          type: object
+          required: [items, planned_s, eta]
+          description: The items in the order the station runs them, with their planned device time; the ETA while a station runs the job (null while it waits for the operator, and otherwise).
+          properties:
+            items:
+              type: array
+              items:
+                type: object
+                required: [item, planned_s, state]
+                properties:
+                  item: {$ref: '#/components/schemas/CalibrationItem'}
+                  planned_s: {type: number, description: Device time by its parameters; 0 for the checklist and road items.}
+                  state: {type: string, enum: [pending, running, done, not_run]}
+            planned_s: {type: number}
+            eta: {type: [string, 'null'], format: date-time, description: 'When acquisition should end, at the pace device time has gone so far.'}
 
     NavItemParams:
       type: object

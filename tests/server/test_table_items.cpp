@@ -288,3 +288,50 @@ TEST(TableItems, BiasStabilityFromAStaticRecord) {
   EXPECT_NEAR(core::seconds_between(steps[0].t_start_ns, steps[0].t_end_ns), 300.0, 0.05);
 }
 
+// Guards the plan and the ETA: every item in the station's order with its
+// planned device time and state, the ETA while the job runs (none while it
+// waits for the operator), all done at the end.
+TEST(JobPlan, ItemsWithTheirStateAndAnEta) {
+  jobtest::JobBench b(20.0, {});
+  const json created = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["bias", "appearance"],
+      "params": {"bias": {"dwell_s": 30, "settle_s": 0}}})"), "tester");
+  const std::int64_t id = created["id"];
+  ASSERT_TRUE(created.contains("plan")) << created.dump(2);
+  const json& items = created["plan"]["items"];
+  ASSERT_EQ(items.size(), 2u);
+  EXPECT_EQ(items[0]["item"], "appearance") << "the checklist runs first";
+  EXPECT_EQ(items[1]["item"], "bias");
+  EXPECT_GE(items[1]["planned_s"].get<double>(), 4 * 30.0) << "four dwells of 30 s";
+  EXPECT_DOUBLE_EQ(created["plan"]["planned_s"].get<double>(),
+                   items[0]["planned_s"].get<double>() + items[1]["planned_s"].get<double>());
+
+  // The checklist: waiting for the operator, no ETA.
+  json j = b.service->get(id);
+  for (int i = 0; i < 500 && j["state"] != "awaiting_operator"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    j = b.service->get(id);
+  }
+  ASSERT_EQ(j["state"], "awaiting_operator");
+  EXPECT_EQ(j["plan"]["items"][0]["state"], "running");
+  EXPECT_EQ(j["plan"]["items"][1]["state"], "pending");
+  EXPECT_TRUE(j["plan"]["eta"].is_null());
+  // Answer every line as it comes, then watch the bias run with an ETA.
+  bool saw_eta = false;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (std::chrono::steady_clock::now() < until) {
+    const json prompts = b.service->prompts(id)["prompts"];
+    for (const auto& p : prompts)
+      if (!p["answered"].get<bool>()) b.service->answer_prompt(id, p["id"], "pass", "", "alice");
+    j = b.service->get(id);
+    if (j["state"] == "running" && j["plan"]["items"][1]["state"] == "running" && j["plan"]["eta"].is_string()) {
+      EXPECT_EQ(j["plan"]["items"][0]["state"], "done");
+      saw_eta = true;
+    }
+    if (j["state"] == "done" || j["state"] == "failed") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(j["state"], "done") << j.dump(2);
+  EXPECT_TRUE(saw_eta) << "an ETA while the bias ran";
+  for (const auto& it : j["plan"]["items"]) EXPECT_EQ(it["state"], "done");
+  EXPECT_TRUE(j["plan"]["eta"].is_null());
+}

@@ -94,6 +94,54 @@ json result_json(const db::ResultRow& r) {
   return j;
 }
 
+/// The device time an item takes by its parameters [s]: for progress and the ETA.
+double planned_item_s(Item item, const JobRequest& req) {
+  if (is_road(req, item)) return 0.0;  // the drive happened elsewhere: no device time here
+  return is_simulator_item(item) ? planned_simulator_s(item, req) : planned_device_s(item, req);
+}
+
+/// What the runner knows of the job it holds, for the plan and the ETA.
+struct LiveJob {
+  std::vector<Item> order;
+  std::size_t item_index = 0;  ///< the item running now (order.size() once acquisition ended)
+  double total_s = 0;          ///< planned device time of the whole job
+  double fraction = 0;         ///< of the planned device time done
+  double active_wall_s = 0;    ///< wall time spent running (not waiting for the operator)
+  bool waiting = false;        ///< awaiting the operator: no ETA
+  std::chrono::steady_clock::time_point active_since{};
+  std::int64_t eta_unix_ms = 0;  ///< 0: none yet
+};
+
+std::int64_t unix_ms_now() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+/// {"items": [{"item", "planned_s", "state": done|running|pending|not_run}], "planned_s", "eta"}:
+/// the job's items in the order its station runs them, with their device time.
+json plan_json(const db::JobRow& j, const LiveJob* live) {
+  json out = {{"items", json::array()}, {"planned_s", 0.0}, {"eta", nullptr}};
+  JobRequest req;
+  try {
+    req = stored_job_request(j.request_json, {1e9});
+  } catch (const std::exception&) {
+    return out;  // a request this version cannot read back: no plan
+  }
+  const auto order = run_order(req);
+  double total = 0;
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    const double s = planned_item_s(order[i], req);
+    total += s;
+    std::string state = "pending";
+    if (live) state = i < live->item_index ? "done" : i == live->item_index ? "running" : "pending";
+    else if (j.state == "done" || j.state == "analysing") state = "done";
+    else if (j.state == "failed" || j.state == "cancelled") state = "not_run";
+    out["items"].push_back({{"item", std::string(to_string(order[i]))}, {"planned_s", s}, {"state", state}});
+  }
+  out["planned_s"] = total;
+  if (live && live->eta_unix_ms > 0 && !live->waiting) out["eta"] = iso_time_or_null(live->eta_unix_ms);
+  return out;
+}
+
 }  // namespace
 
 struct JobService::Impl {
@@ -102,6 +150,7 @@ struct JobService::Impl {
     std::thread runner;
     std::int64_t current_job = 0;
     std::atomic<bool> cancel_current{false};
+    LiveJob live;  ///< of current_job, under Impl::m
   };
 
   std::shared_ptr<db::Database> db;
@@ -159,8 +208,27 @@ struct JobService::Impl {
     }
   }
 
+  /// The job as the API shows it: its row, and its plan (with the ETA while a station runs it).
+  json job_view(const db::JobRow& row) const {
+    json out = job_json(row);
+    std::optional<LiveJob> live;
+    {
+      std::lock_guard lk(m);
+      if (auto it = stations.find(row.station); it != stations.end() && it->second->current_job == row.id) live = it->second->live;
+    }
+    out["plan"] = plan_json(row, live ? &*live : nullptr);
+    return out;
+  }
+
   void publish_job(std::int64_t id) {
-    if (auto j = jobs.get(id)) events.publish(json{{"type", "job.updated"}, {"job", job_json(*j)}}.dump());
+    if (auto j = jobs.get(id)) events.publish(json{{"type", "job.updated"}, {"job", job_view(*j)}}.dump());
+  }
+
+  /// Updates the runner's view of its job under the lock (`f` gets the LiveJob).
+  template <class F>
+  void update_live(StationRuntime& rt, F f) {
+    std::lock_guard lk(m);
+    f(rt.live);
   }
 
   json station_json(const StationRuntime& rt) const {
@@ -269,6 +337,13 @@ struct JobService::Impl {
     std::string last_message;
     auto progress = [&](double f, const std::string& msg) {
       const auto now = Clock::now();
+      // The ETA: the rest of the planned device time at the pace device time has gone so far.
+      update_live(rt, [&](LiveJob& l) {
+        l.fraction = std::clamp(f, 0.0, 1.0);
+        const double active = l.active_wall_s + (l.waiting ? 0.0 : std::chrono::duration<double>(now - l.active_since).count());
+        const double done_s = l.fraction * l.total_s;
+        if (active >= 2.0 && done_s > 0) l.eta_unix_ms = unix_ms_now() + static_cast<std::int64_t>((l.total_s - done_s) / (done_s / active) * 1000.0);
+      });
       if (msg == last_message && now - last_publish < std::chrono::milliseconds(250)) return;
       last_message = msg;
       last_publish = now;
@@ -293,6 +368,15 @@ struct JobService::Impl {
     Recorder recorder(samples, job.id, "terminal.imu");
     std::string final_state = "failed", final_message;
     std::string current = "running";  // the state the runner holds the job in
+    // Time spent waiting for the operator does not count towards the ETA's pace.
+    auto set_waiting = [&](bool w) {
+      update_live(rt, [&](LiveJob& l) {
+        const auto now = Clock::now();
+        if (w && !l.waiting) l.active_wall_s += std::chrono::duration<double>(now - l.active_since).count();
+        if (!w && l.waiting) l.active_since = now;
+        l.waiting = w;
+      });
+    };
     // Outlives the procedures so that a failure can say whether the station could
     // still command the table; every device it connected is left safe on every path.
     JobDevices devices(st);
@@ -307,6 +391,7 @@ struct JobService::Impl {
       if (!jobs.transition(job.id, current, "awaiting_operator", "waiting for the operator: " + p.text))
         throw std::runtime_error("the job left '" + current + "' while its station held it");
       current = "awaiting_operator";
+      set_waiting(true);
       db::PromptRow asked;
       asked.job_id = job.id;
       asked.id = p.id;
@@ -331,6 +416,7 @@ struct JobService::Impl {
       if (!jobs.transition(job.id, "awaiting_operator", "running", "answered by " + row->answered_by + ": " + p.text))
         throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
       current = "running";
+      set_waiting(false);
       publish_job(job.id);
       return {row->answer, row->remark, row->answered_by};
     };
@@ -340,6 +426,7 @@ struct JobService::Impl {
       if (!jobs.transition(job.id, current, "awaiting_operator", "waiting for the operator: " + what))
         throw std::runtime_error("the job left '" + current + "' while its station held it");
       current = "awaiting_operator";
+      set_waiting(true);
       publish_job(job.id);
       for (;;) {
         check_continue();
@@ -350,6 +437,7 @@ struct JobService::Impl {
       if (!jobs.transition(job.id, "awaiting_operator", "running", "done by the operator: " + what))
         throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
       current = "running";
+      set_waiting(false);
       publish_job(job.id);
     };
     // The environment (§6.1), read before each item and simulator run; outside
@@ -413,6 +501,7 @@ struct JobService::Impl {
                                (st.make_environment_sensor ? "" : " (enter a reading: POST /api/v1/jobs/" + std::to_string(job.id) + "/environment)")))
         throw std::runtime_error("the job left '" + current + "' while its station held it");
       current = "awaiting_operator";
+      set_waiting(true);
       publish_job(job.id);
       for (;;) {
         check_continue();
@@ -433,6 +522,7 @@ struct JobService::Impl {
       if (!jobs.transition(job.id, "awaiting_operator", "running", "the environment is back within " + limits_text))
         throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
       current = "running";
+      set_waiting(false);
       record_event("environment", {{"kind", "hold"}, {"before", what}, {"from_ns", t0}, {"to_ns", gps_time_now_ns()}, {"held_s", held_s},
                                    {"reason", why}});
       char held[32];
@@ -473,14 +563,12 @@ struct JobService::Impl {
         sim_imu = simulator_imu_model(rows);
         return *sim_imu;
       };
-      const auto planned = [&](Item item) {
-        if (is_road(req, item)) return 0.0;  // the drive happened elsewhere: no device time here
-        return is_simulator_item(item) ? planned_simulator_s(item, req) : planned_device_s(item, req);
-      };
+      const auto planned = [&](Item item) { return planned_item_s(item, req); };
       // The plan: each item's device time, for the job's progress.
       const std::vector<Item> order = run_order(req);
       double total_s = 0, done_s = 0;
       for (const auto item : order) total_s += planned(item);
+      update_live(rt, [&](LiveJob& l) { l = LiveJob{order, 0, total_s, 0.0, 0.0, false, Clock::now(), 0}; });
       for (const auto item : order) {
         const double item_s = planned(item);
         const std::string label(to_string(item));
@@ -510,6 +598,7 @@ struct JobService::Impl {
           case Item::OutageHold: run_outage_hold(ctx, req, imu_model(), item_progress); break;
         }
         done_s += item_s;
+        update_live(rt, [&](LiveJob& l) { ++l.item_index; });
       }
       devices.release();
       recorder.flush();
@@ -639,14 +728,14 @@ nlohmann::json JobService::create(const nlohmann::json& body, const std::string&
 nlohmann::json JobService::get(std::int64_t id) const {
   auto j = impl_->jobs.get(id);
   if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
-  return job_json(*j);
+  return impl_->job_view(*j);
 }
 
 nlohmann::json JobService::list(int limit, const std::string& cursor) const {
   const std::int64_t before = page_start(limit, cursor);
   auto rows = impl_->jobs.list(limit + 1, before);
   json out = {{"jobs", json::array()}, {"next_cursor", nullptr}};
-  for (std::size_t i = 0; i < rows.size() && i < static_cast<std::size_t>(limit); ++i) out["jobs"].push_back(job_json(rows[i]));
+  for (std::size_t i = 0; i < rows.size() && i < static_cast<std::size_t>(limit); ++i) out["jobs"].push_back(impl_->job_view(rows[i]));
   if (rows.size() > static_cast<std::size_t>(limit)) out["next_cursor"] = std::to_string(rows[static_cast<std::size_t>(limit) - 1].id);
   return out;
 }
