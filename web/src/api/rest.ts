@@ -1,7 +1,7 @@
 // The REST client: JSON over fetch, same-origin cookies, CSRF header on unsafe
 // methods, problem+json turned into ApiProblem. The only module that calls fetch.
 import { ApiProblem } from './problem';
-import type { Job, JobCreate, JobPage, MeResponse, Result, Session, Station } from './types';
+import type { Job, JobCreate, JobPage, MeResponse, Prompt, Result, RoadUpload, Session, Station } from './types';
 
 const BASE = '/api/v1';
 const UNSAFE = new Set(['POST', 'PUT', 'PATCH', 'DELETE']);
@@ -16,6 +16,8 @@ export function setUnauthorizedHandler(handler: (() => void) | null): void {
 
 interface RequestOptions {
   body?: unknown;
+  /** Sent as it is (a file), instead of `body` as JSON. */
+  raw?: Blob;
   query?: Record<string, string | number | undefined>;
   headers?: Record<string, string>;
   /** 401 is an expected answer (login, session probe): do not report an expired session. */
@@ -24,8 +26,11 @@ interface RequestOptions {
 
 async function request<T>(method: string, path: string, opts: RequestOptions = {}): Promise<T> {
   const headers: Record<string, string> = { Accept: 'application/json, application/problem+json', ...opts.headers };
-  let body: string | undefined;
-  if (opts.body !== undefined) {
+  let body: string | Blob | undefined;
+  if (opts.raw !== undefined) {
+    headers['Content-Type'] = 'application/octet-stream';
+    body = opts.raw;
+  } else if (opts.body !== undefined) {
     headers['Content-Type'] = 'application/json';
     body = JSON.stringify(opts.body);
   }
@@ -123,6 +128,25 @@ export function getJob(id: number): Promise<Job> {
 
 export async function getJobResults(id: number): Promise<Result[]> {
   return (await request<{ results: Result[] }>('GET', `/jobs/${encodeURIComponent(String(id))}/results`)).results;
+}
+
+export async function getJobStreams(id: number): Promise<{ name: string; count: number; sha256: string }[]> {
+  return (await request<{ streams: { name: string; count: number; sha256: string }[] }>('GET', `/jobs/${encodeURIComponent(String(id))}/streams`)).streams;
+}
+
+export async function getJobPrompts(id: number): Promise<Prompt[]> {
+  return (await request<{ prompts: Prompt[] }>('GET', `/jobs/${encodeURIComponent(String(id))}/prompts`)).prompts;
+}
+
+export function answerPrompt(id: number, promptId: string, answer: string, remark: string): Promise<Prompt> {
+  const body: { answer: string; remark?: string } = { answer };
+  if (remark !== '') body.remark = remark;
+  return request<Prompt>('POST', `/jobs/${encodeURIComponent(String(id))}/prompts/${encodeURIComponent(promptId)}`, { body });
+}
+
+/** One log of a road test, sent as the request body (the format is detected by the server). */
+export function uploadRoadLog(id: number, log: 'reference' | 'terminal', file: Blob): Promise<RoadUpload> {
+  return request<RoadUpload>('POST', `/jobs/${encodeURIComponent(String(id))}/uploads/${log}`, { raw: file });
 }
 
 export function cancelJob(id: number): Promise<Job> {

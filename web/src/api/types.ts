@@ -17,6 +17,9 @@ export type JobCreate = Schemas['JobCreate'];
 export type JobPage = Schemas['JobPage'];
 export type CalibrationItem = Schemas['CalibrationItem'];
 export type Result = Schemas['Result'];
+export type Prompt = Schemas['Prompt'];
+export type JobPlan = NonNullable<Schemas['Job']['plan']>;
+export type RoadUpload = JsonBody<paths['/jobs/{id}/uploads/{log}']['post']['responses'][201]>;
 
 export type Station = Schemas['Station'];
 export type Device = Schemas['Device'];

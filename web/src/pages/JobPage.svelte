@@ -9,6 +9,9 @@
   import LiveSampleChart from '../lib/components/LiveSampleChart.svelte';
   import ResultsTable from '../lib/components/ResultsTable.svelte';
   import KErrorChart from '../lib/components/KErrorChart.svelte';
+  import PromptsPanel from '../lib/components/PromptsPanel.svelte';
+  import PlanList from '../lib/components/PlanList.svelte';
+  import RoadUploads from '../lib/components/RoadUploads.svelte';
 
   let { id }: { id: number } = $props();
 
@@ -46,6 +49,17 @@
       cancelling = false;
     }
   }
+
+  /** Whether position or attitude is measured on the road (its logs are uploaded here). */
+  const road = $derived.by(() => {
+    const p = job?.params as Record<string, unknown> | undefined;
+    const method = (k: string) => {
+      const o = p?.[k];
+      return typeof o === 'object' && o !== null ? (o as Record<string, unknown>)['method'] : undefined;
+    };
+    return method('position') === 'road' || method('attitude') === 'road';
+  });
+  const acceptsLogs = $derived(['queued', 'running', 'awaiting_operator', 'interrupted'].includes(jobState));
 
   const rates = $derived.by(() => {
     const sf = job?.params?.['scale_factor'];
@@ -85,6 +99,7 @@
         <ProgressBar value={job.progress} label="Job progress" message={job.message ?? ''} testid="job-progress" />
         <p class="message" aria-live="polite" data-testid="job-message">{job.message ?? ''}</p>
       </div>
+      {#if job.plan && job.plan.items.length > 0}<PlanList plan={job.plan} />{/if}
       {#if !ACTIVE_STATES.includes(job.state)}
         <p class="small"><a href="/api/v1/jobs/{job.id}/record.csv" download data-testid="record-download">Download the raw record (CSV, the layout of <code>navcal analyze imu</code>)</a></p>
       {/if}
@@ -101,6 +116,10 @@
         {#if job.message}<p>{job.message}</p>{/if}
       </section>
     {/if}
+
+    <PromptsPanel jobId={id} revision={job.revision ?? 0} jobState={job.state} />
+
+    {#if road}<RoadUploads jobId={id} accepting={acceptsLogs} />{/if}
 
     {#if ACTIVE_STATES.includes(job.state)}
       <section class="panel" aria-labelledby="live-heading">

@@ -5,6 +5,17 @@
 
   const DEFAULT_RATES = '5, 10, 20, 50, 100, 200';
 
+  // What to run: a scale-factor job with its rates, or a whole calibration of a
+  // kind (§7.1) at the specification's defaults.
+  type What = 'scale_factor' | 'first' | 'subsequent' | 'in_use';
+  const WHATS: { id: What; label: string; note: string }[] = [
+    { id: 'scale_factor', label: 'Scale factor only', note: 'gyro scale factor K, nonlinearity and asymmetry per axis' },
+    { id: 'first', label: 'First calibration', note: 'every item of §7.1 at the specification’s durations (about six hours of device time)' },
+    { id: 'subsequent', label: 'Subsequent calibration', note: 'the checklist and the simulator items' },
+    { id: 'in_use', label: 'In-use calibration', note: 'the checklist and the simulator items' },
+  ];
+  let what = $state<What>('scale_factor');
+  const whatNote = $derived(WHATS.find((w) => w.id === what)?.note ?? '');
   let station = $state('');
   let rates = $state(DEFAULT_RATES);
   let busy = $state(false);
@@ -54,16 +65,17 @@
       stationError = 'Choose a station.';
       return;
     }
-    const parsed = parseRates(rates);
-    if (typeof parsed === 'string') {
-      ratesError = parsed;
-      return;
+    let request: JobCreate;
+    if (what === 'scale_factor') {
+      const parsed = parseRates(rates);
+      if (typeof parsed === 'string') {
+        ratesError = parsed;
+        return;
+      }
+      request = { station, items: ['scale_factor'], params: { scale_factor: { rates_dps: parsed } } };
+    } else {
+      request = { station, kind: what };
     }
-    const request: JobCreate = {
-      station,
-      items: ['scale_factor'],
-      params: { scale_factor: { rates_dps: parsed } },
-    };
     const body = JSON.stringify(request);
     if (lastAttempt === null || lastAttempt.body !== body || lastAttempt.answered) {
       lastAttempt = { body, key: api.newIdempotencyKey(), answered: false };
@@ -88,10 +100,16 @@
 
 <section class="panel" aria-labelledby="new-job-heading">
   <header>
-    <h2 id="new-job-heading">New job: scale factor</h2>
-    <span class="muted small">gyro scale factor K, nonlinearity and asymmetry per axis</span>
+    <h2 id="new-job-heading">New job</h2>
+    <span class="muted small" data-testid="new-job-note">{whatNote}</span>
   </header>
-  <form onsubmit={submit} aria-label="New scale-factor job" novalidate>
+  <form onsubmit={submit} aria-label="New job" novalidate>
+    <div class="field">
+      <label for="new-job-what">What to run</label>
+      <select id="new-job-what" bind:value={what}>
+        {#each WHATS as w (w.id)}<option value={w.id}>{w.label}</option>{/each}
+      </select>
+    </div>
     <div class="field station">
       <label for="new-job-station">Station</label>
       <select
@@ -107,6 +125,7 @@
       </select>
       {#if stationError}<span class="error" id="new-job-station-error" role="alert">{stationError}</span>{/if}
     </div>
+    {#if what === 'scale_factor'}
     <div class="field rates">
       <label for="new-job-rates">Rates (°/s)</label>
       <input
@@ -120,6 +139,7 @@
       <span class="hint" id="new-job-rates-hint">Comma-separated magnitudes; each is run in both directions (±).</span>
       {#if ratesError}<span class="error" id="new-job-rates-error" role="alert" data-testid="rates-error">{ratesError}</span>{/if}
     </div>
+    {/if}
     <div class="actions">
       <button type="submit" disabled={busy || station === ''}>{busy ? 'Starting…' : 'Start job'}</button>
     </div>
