@@ -314,6 +314,50 @@ TEST_F(HttpServerTest, MalformedRequestIs400) {
   EXPECT_EQ(res[http::field::content_type], "application/problem+json");
 }
 
+// Guards request framing (RFC 9112): a Transfer-Encoding other than "chunked"
+// alone, both Transfer-Encoding and Content-Length, and a missing or doubled
+// Host are refused with 400 and the connection closed, so what follows is
+// never answered as a request of its own (a smuggled GET was answered before).
+TEST_F(HttpServerTest, AmbiguousFramingIs400AndCloses) {
+  const std::string smuggled = "GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n";
+  for (const std::string te : {"gzip", "chunked, gzip", "xchunked", "chunked\r\nTransfer-Encoding: chunked"}) {
+    HttpClient c(port_);
+    ASSERT_FALSE(c.connect_error);
+    c.write_raw("POST /api/v1/auth/login HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: " + te + "\r\n\r\n" + smuggled);
+    auto res = c.read();
+    ASSERT_FALSE(c.last_error) << te << ": " << c.last_error.message();
+    EXPECT_EQ(res.result_int(), 400) << te << ": " << res.body();
+    EXPECT_NE(res.body().find("Transfer-Encoding"), std::string::npos) << res.body();
+    EXPECT_FALSE(res.keep_alive());
+    c.read();
+    EXPECT_TRUE(c.last_error) << te << ": a second response was sent (the smuggled request was answered)";
+  }
+  const auto refused = [&](const std::string& raw, const std::string& says) {
+    HttpClient c(port_);
+    ASSERT_FALSE(c.connect_error);
+    c.write_raw(raw);
+    auto res = c.read();
+    ASSERT_FALSE(c.last_error) << c.last_error.message();
+    EXPECT_EQ(res.result_int(), 400) << raw;
+    EXPECT_NE(res.body().find(says), std::string::npos) << res.body();
+  };
+  refused("POST /api/v1/auth/login HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\nContent-Length: 4\r\n\r\n0\r\n\r\n",
+          "Content-Length");
+  refused("GET /api/v1/health HTTP/1.1\r\n\r\n", "Host");
+  refused("GET /api/v1/health HTTP/1.1\r\nHost: a\r\nHost: b\r\n\r\n", "Host");
+  // A chunked body alone is read as such.
+  HttpClient c(port_);
+  c.write_raw("POST /api/v1/auth/login HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n"
+              "1f\r\n{\"username\":\"a\",\"password\":\"b\"}\r\n0\r\n\r\n");
+  auto res = c.read();
+  ASSERT_FALSE(c.last_error) << c.last_error.message();
+  EXPECT_EQ(res.result_int(), 401) << res.body();
+  // HTTP/1.0 needs no Host.
+  HttpClient old(port_);
+  old.write_raw("GET /api/v1/health HTTP/1.0\r\n\r\n");
+  EXPECT_EQ(old.read().result_int(), 200);
+}
+
 // Guards the WebSocket end to end: bearer handshake, hello, subscribe, and the event
 // a job creation publishes reaching the subscribed client (and no unsubscribed topic).
 TEST_F(HttpServerTest, WebSocketHelloSubscribeAndJobEvent) {

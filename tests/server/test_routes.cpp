@@ -138,6 +138,11 @@ TEST_F(RoutesTest, BearerTokenWorks) {
   ASSERT_EQ(st["stations"].size(), 1u);
   EXPECT_EQ(st["stations"][0]["id"], "virtual-1");
 
+  // An unknown token's answer names the commands that exist for a new one.
+  const json unknown = expect_problem(get("/api/v1/stations", bearer("not-a-token")), 401);
+  EXPECT_NE(unknown["detail"].get<std::string>().find("navcal token create"), std::string::npos) << unknown.dump();
+  EXPECT_NE(unknown["detail"].get<std::string>().find("/api/v1/admin/tokens"), std::string::npos) << unknown.dump();
+
   r = get("/api/v1/auth/me", {{"authorization", "bearer " + *token_}});  // case-insensitive
   ASSERT_EQ(r.status, 200) << r.body;
   EXPECT_EQ(body_of(r), (json{{"token", {{"name", "lims"}, {"role", "operator"}}}}));

@@ -297,7 +297,7 @@ std::variant<Principal, HttpResponse> Router::authenticate(const HttpRequest& re
       return unauthorized("the Authorization header must be 'Bearer <token>'");
     if (auto p = auth_.authenticate_bearer(std::string(trim(v.substr(7))))) return *p;
     return unauthorized("the bearer token is unknown or revoked; ask an administrator for a new one "
-                        "(navcal user token …)",
+                        "(POST /api/v1/admin/tokens, or navcal token create --data-dir DIR --role ROLE on the server)",
                         true);
   }
   if (const auto c = cookie(req, kSessionCookie)) {

@@ -20,6 +20,8 @@
 #include <boost/beast/websocket.hpp>
 #include <condition_variable>
 #include <mutex>
+#include <optional>
+#include <string>
 #include <stdexcept>
 #include <thread>
 #include <unordered_map>
@@ -290,6 +292,10 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
   void on_header(beast::error_code ec, std::size_t n) {
     if (ec) return on_read(ec, n);
     const auto& h = parser_->get();
+    // RFC 9112 6.1, 6.3, 3.2: a framing navcal cannot read safely is refused and
+    // the connection closed, so that nothing after it is taken for a request of
+    // its own (a body read as empty and "smuggled" as the next request).
+    if (auto refusal = framing_refusal(h)) return send(Router::problem(400, "Bad Request", *refusal), h.version(), false, false);
     const std::string_view target(h.target().data(), h.target().size());
     const std::size_t limit = state_->router.body_limit_for(target);
     const auto length = parser_->content_length();
@@ -310,6 +316,34 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
       }
     }
     read_body();
+  }
+
+  static std::optional<std::string> framing_refusal(const http::request_parser<http::string_body>::value_type& h) {
+    int te = 0, cl = 0, host = 0;
+    std::string te_value;
+    for (const auto& f : h) {
+      if (f.name() == http::field::transfer_encoding) {
+        ++te;
+        te_value = std::string(f.value());
+      } else if (f.name() == http::field::content_length) {
+        ++cl;
+      } else if (f.name() == http::field::host) {
+        ++host;
+      }
+    }
+    if (te > 0) {
+      std::string v = te_value;
+      while (!v.empty() && (v.back() == ' ' || v.back() == '\t')) v.pop_back();
+      while (!v.empty() && (v.front() == ' ' || v.front() == '\t')) v.erase(v.begin());
+      if (te > 1 || !beast::iequals(v, "chunked"))
+        return "Transfer-Encoding '" + te_value.substr(0, 100) +
+               "' is not accepted: send the body with Content-Length or 'Transfer-Encoding: chunked' alone (RFC 9112 section 6.1)";
+      if (cl > 0) return std::string("a request with both Transfer-Encoding and Content-Length is refused (RFC 9112 section 6.3)");
+    }
+    if (h.version() >= 11 && host != 1)
+      return host == 0 ? std::string("an HTTP/1.1 request needs a Host header (RFC 9112 section 3.2)")
+                       : std::string("a request with more than one Host header is refused (RFC 9112 section 3.2)");
+    return std::nullopt;
   }
 
   void read_body() {
