@@ -761,6 +761,8 @@ int analyze_outage(int argc, char** argv) {
       e["max_3d_m"] = p.max_3d_m;
       e["error_enu_m"] = {p.error_enu_m.x(), p.error_enu_m.y(), p.error_enu_m.z()};
       put_budget(e, "error_3d", "_m", p.budget, 1.0);
+      put_budget(e, "horizontal", "_m", p.horizontal_budget, 1.0);
+      put_budget(e, "vertical", "_m", p.vertical_budget, 1.0);
     }
     hold.push_back(e);
   }
@@ -774,7 +776,8 @@ int analyze_outage(int argc, char** argv) {
   Table t({"after [s]", "3-D error (9) [m]", "horizontal [m]", "vertical [m]", "RMS 3-D [m]", "max 3-D [m]"});
   for (const auto& p : h.hold) {
     if (!p.available) t.row({plain(p.after_s), "— (record does not reach it)", "", "", "", ""});
-    else t.row({plain(p.after_s), value_text(p.error_3d_m, p.budget, 1.0), plain(p.horizontal_m, 5), plain(p.vertical_m, 5), plain(p.rms_3d_m, 5), plain(p.max_3d_m, 5)});
+    else t.row({plain(p.after_s), value_text(p.error_3d_m, p.budget, 1.0), value_text(p.horizontal_m, p.horizontal_budget, 1.0),
+                value_text(p.vertical_m, p.vertical_budget, 1.0), plain(p.rms_3d_m, 5), plain(p.max_3d_m, 5)});
   }
   std::cout << t.str() << "(horizontal and vertical in " << frame_text(h.error_frame) << ")\n";
   return 0;

@@ -1191,6 +1191,28 @@ OutageHold outage_hold(std::span<const NavEpoch> terminal, std::span<const NavEp
     }
     hp.horizontal_m = hp.error_enu_m.head<2>().norm();
     hp.vertical_m = std::abs(hp.error_enu_m.z());
+    // The horizontal and vertical errors: the same terms over their axes only.
+    const auto split_budget = [&](double delta, bool e, bool n, bool up) {
+      UncertaintyBudget b;
+      if (!(delta > 0.0)) return b;
+      const NavReferenceUncertainty& u = options.reference_uncertainty;
+      DeviationInputs in;
+      in.delta = delta;
+      in.axis[0] = e;
+      in.axis[1] = n;
+      in.axis[2] = up;
+      in.mean = hp.error_enu_m;
+      in.u_reference = u.position_enu_m;
+      in.time_tag_s = u.time_tag_s;
+      in.mean_error_velocity = hp.error_enu_m.cwiseProduct(v_ref);
+      in.mean_velocity_sq = v_ref.cwiseAbs2();
+      in.lever_arm_m = u.lever_arm_m;
+      add_reference_terms(b, in);
+      add_time_and_lever_terms(b, in);
+      return b;
+    };
+    hp.horizontal_budget = split_budget(hp.horizontal_m, true, true, false);
+    hp.vertical_budget = split_budget(hp.vertical_m, false, false, true);
     double sq = 0.0, mx = 0.0;
     for (auto e = first_in; e != ep.end() && e->t <= target; ++e) {
       const double d2 = e->position_error_enu_m.squaredNorm();

@@ -390,6 +390,48 @@ TEST(NavUncertainty, OutageHoldBudgetByHand) {
   EXPECT_DOUBLE_EQ(h.hold[0].budget.coverage_factor(), 2.0);  // Type B only: ν = ∞
 }
 
+// Guards the horizontal and vertical hold errors' budgets: the reference's
+// east/north terms for the one, its up term for the other (error (3, 4, 12) m
+// at 60 s, u = 0.1 m per axis).
+TEST(NavUncertainty, OutageHoldHorizontalAndVerticalBudgetsByHand) {
+  const auto n = static_cast<int>(200 * kRate);
+  std::vector<NavEpoch> ref, term;
+  for (int k = 0; k <= n; ++k) {
+    const double t = k / kRate;
+    ref.push_back(epoch(kT0 + static_cast<GpsTimeNs>(std::llround(t * 1e9)), Eigen::Vector3d::Zero(),
+                        Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
+  }
+  for (int k = 10; k < n - 10; ++k) {
+    const double t = k / kRate;
+    const double hold = std::max(0.0, t - 50.0) / 60.0;
+    NavEpoch e = epoch(kT0 + static_cast<GpsTimeNs>(std::llround(t * 1e9)), hold * Eigen::Vector3d(3, 4, 12),
+                       Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    e.solution = t >= 50.0 ? NavSolution::InertialOnly : NavSolution::RtkFixed;
+    term.push_back(e);
+  }
+  NavCompareOptions o;
+  o.reference_uncertainty.position_enu_m = Eigen::Vector3d::Constant(0.1);
+  OutageOptions oo;
+  oo.after_s = {60.0};
+  const OutageHoldPoint p = outage_hold(term, ref, oo, o).hold.at(0);
+  ASSERT_TRUE(p.available);
+  EXPECT_NEAR(p.error_3d_m, 13.0, 1e-4);
+  EXPECT_NEAR(p.horizontal_m, 5.0, 1e-4);
+  EXPECT_NEAR(p.vertical_m, 12.0, 1e-4);
+  const auto& h = p.horizontal_budget.components();
+  ASSERT_GE(h.size(), 2u);
+  EXPECT_NEAR(h[0].sensitivity, -0.6, 1e-5);
+  EXPECT_NEAR(h[1].sensitivity, -0.8, 1e-5);
+  for (const auto& c : h) EXPECT_EQ(c.name.find(" up"), std::string::npos) << c.name << ": no up term in the horizontal error";
+  // First order 0.1 m, second order √(½·u⁴·Σ H²) with H = (I − ccᵀ)/δ over east and north: √(½·1e-4·(1/25)).
+  EXPECT_NEAR(p.horizontal_budget.combined_standard_uncertainty(), std::sqrt(0.01 + 0.5 * 1e-4 / 25.0), 1e-7);
+  const auto& v = p.vertical_budget.components();
+  ASSERT_EQ(v.size(), 1u) << "the up term alone (its second order is 0)";
+  EXPECT_NEAR(v[0].sensitivity, -1.0, 1e-9);
+  EXPECT_NEAR(p.vertical_budget.combined_standard_uncertainty(), 0.1, 1e-9);
+  EXPECT_GT(p.budget.combined_standard_uncertainty(), 0.0);
+}
+
 // Guards: compare_runs gives compare_run's results, bit for bit, on any number of
 // threads, for records of several pieces (2¹⁷ epochs each), and so does
 // evaluate_run on the stored alignment; the run that fails is named.

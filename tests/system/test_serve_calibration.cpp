@@ -222,11 +222,16 @@ TEST(ServeCalibration, FirstOnTwoStationsThenSubsequentThroughTheApi) {
     ASSERT_FALSE(a.is_discarded()) << out;
     for (const auto& h : a["hold"]) {
       bool matched = false;
-      for (const auto& r : results)
-        if (r["item"] == "outage_hold" && r["axis"] == "3d" && r["after_s"] == h["after_s"]) {
-          EXPECT_NEAR(r["value"].get<double>(), h["error_3d_m"].get<double>(), 1e-6) << "the cut time as printed to 1 ns";
-          matched = true;
-        }
+      for (const auto& r : results) {
+        if (r["item"] != "outage_hold" || r["after_s"] != h["after_s"]) continue;
+        // Each of 3d, h, v with its U, as the CLI gives them.
+        const std::string key = r["axis"] == "3d" ? "error_3d" : r["axis"] == "h" ? "horizontal" : "vertical";
+        const std::string value_key = key == "error_3d" ? "error_3d_m" : key + "_m";
+        EXPECT_NEAR(r["value"].get<double>(), h[value_key].get<double>(), 1e-6) << "the cut time as printed to 1 ns";
+        ASSERT_TRUE(r["U"].is_number()) << r.dump();
+        EXPECT_NEAR(r["U"].get<double>(), h[key + "_U_m"].get<double>(), 1e-6) << r.dump();
+        matched = matched || r["axis"] == "3d";
+      }
       EXPECT_TRUE(matched) << h.dump();
     }
   }

@@ -484,15 +484,14 @@ std::vector<db::ResultRow> outage_results(const std::shared_ptr<db::Database>& d
     p["rms_3d_m"] = pt.rms_3d_m;
     p["max_3d_m"] = pt.max_3d_m;
     p["error_frame"] = core::to_string(h.error_frame);
-    const core::UncertaintyBudget none;
     auto add = [&](const char* axis, double v, const core::UncertaintyBudget& b) {
       db::ResultRow row3 = nav_row(Item::OutageHold, axis, "error_m", v, "m", b, 1.0, 0, p);
       row3.after_s = pt.after_s;
       out.push_back(std::move(row3));
     };
     add("3d", pt.error_3d_m, pt.budget);
-    add("h", pt.horizontal_m, none);
-    add("v", pt.vertical_m, none);
+    add("h", pt.horizontal_m, pt.horizontal_budget);
+    add("v", pt.vertical_m, pt.vertical_budget);
   }
   return out;
 }

@@ -370,6 +370,11 @@ struct OutageHoldPoint {
   /// reference, the time tags and the lever arm as for the deviations, with ē the
   /// error at that epoch). Empty when no input uncertainty is given.
   UncertaintyBudget budget;
+  /// The same for horizontal_m (east and north) and vertical_m (up): the
+  /// reference's east/north (up) terms, the time tags with the horizontal
+  /// (vertical) velocity, the lever arm as for the 3-D error.
+  UncertaintyBudget horizontal_budget;
+  UncertaintyBudget vertical_budget;
 };
 
 struct OutageHold {
