@@ -314,6 +314,19 @@ TEST_F(HttpServerTest, MalformedRequestIs400) {
   EXPECT_EQ(res[http::field::content_type], "application/problem+json");
 }
 
+// Guards the upload route's large cap: without credentials the body is never
+// read (401 and close), so no one without the right sends megabytes.
+TEST_F(HttpServerTest, LargeBodiesNeedCredentialsFirst) {
+  HttpClient c(port_);
+  ASSERT_FALSE(c.connect_error);
+  // Only the header: the refusal comes without the 4 MB the header announces.
+  c.write_raw("POST /api/v1/jobs/1/uploads/terminal HTTP/1.1\r\nHost: x\r\nContent-Length: 4000000\r\n\r\n");
+  auto res = c.read();
+  ASSERT_FALSE(c.last_error) << c.last_error.message();
+  EXPECT_EQ(res.result_int(), 401) << res.body();
+  EXPECT_FALSE(res.keep_alive());
+}
+
 // Guards request framing (RFC 9112): a Transfer-Encoding other than "chunked"
 // alone, both Transfer-Encoding and Content-Length, and a missing or doubled
 // Host are refused with 400 and the connection closed, so what follows is

@@ -194,6 +194,18 @@ TEST_F(RoadMethod, TheUploadCapIsItsOwn) {
   EXPECT_EQ(router.body_limit_for("/api/v1/jobs/12/uploads/terminal/x"), 64u);
   EXPECT_EQ(router.body_limit_for("/api/v1/jobs"), 64u);
   EXPECT_EQ(router.body_limit_for("/api/v1/jobs/12/cancel"), 64u);
+  // Before a large body is read, its header must admit it: an operator's POST.
+  EXPECT_FALSE(router.admit_large_body(request("POST", "/api/v1/jobs/12/uploads/terminal", {{"Authorization", "Bearer " + *token_}})));
+  const auto anonymous = router.admit_large_body(request("POST", "/api/v1/jobs/12/uploads/terminal"));
+  ASSERT_TRUE(anonymous.has_value());
+  EXPECT_EQ(anonymous->status, 401);
+  EXPECT_TRUE(anonymous->close_connection);
+  const auto wrong_token = router.admit_large_body(request("POST", "/api/v1/jobs/12/uploads/terminal", {{"Authorization", "Bearer nope"}}));
+  ASSERT_TRUE(wrong_token.has_value());
+  EXPECT_EQ(wrong_token->status, 401);
+  const auto get = router.admit_large_body(request("GET", "/api/v1/jobs/12/uploads/terminal", {{"Authorization", "Bearer " + *token_}}));
+  ASSERT_TRUE(get.has_value());
+  EXPECT_EQ(get->status, 405);
   const auto r = router.handle(request("POST", "/api/v1/jobs/12/uploads/terminal", {{"Authorization", "Bearer " + *token_}},
                                        std::string(1001, 'x')));
   const json p = expect_problem(r, 413);

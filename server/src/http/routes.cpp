@@ -339,6 +339,28 @@ std::variant<Principal, HttpResponse> Router::authorize_websocket(const HttpRequ
   return a;
 }
 
+std::optional<HttpResponse> Router::admit_large_body(const HttpRequest& req) {
+  const std::string_view path = std::string_view(req.target).substr(0, req.target.find('?'));
+  if (req.method != "POST") {
+    auto r = problem(405, "Method Not Allowed", req.method + " is not allowed on " + std::string(path) + "; allowed: POST", "", path);
+    r.set_header("Allow", "POST");
+    r.close_connection = true;
+    return r;
+  }
+  auto who = authenticate(req, path);
+  if (auto* r = std::get_if<HttpResponse>(&who)) {
+    r->close_connection = true;
+    return std::move(*r);
+  }
+  const Principal& p = std::get<Principal>(who);
+  if (!Auth::role_at_least(p.role, "operator")) {
+    auto r = problem(403, "Forbidden", "this needs the role operator or above; '" + p.name + "' is " + p.role, "", path);
+    r.close_connection = true;
+    return r;
+  }
+  return std::nullopt;
+}
+
 struct Router::Route {
   enum Id {
     none, health, openapi, login, logout, me, stations, station, jobs, job, job_results, job_record, job_cancel,

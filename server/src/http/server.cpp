@@ -302,6 +302,9 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
     if (length && *length > limit) return on_read(http::error::body_limit, n);
     parser_->body_limit(limit);  // a chunked body is counted as it arrives
     if (limit > state_->router.config().max_body_bytes) {
+      // Only an operator's POST may send that much: refused before the body is read.
+      if (auto refusal = state_->router.admit_large_body(to_request(h.base())))
+        return send(std::move(*refusal), h.version(), false, length.has_value() && *length <= kDrainMaxBytes);
       // A large upload: time allowed at 1 MB/s at least, beyond the header's 30 s.
       stream_.expires_after(kHeaderTimeout + std::chrono::seconds(limit >> 20));
       const auto expect = h[http::field::expect];

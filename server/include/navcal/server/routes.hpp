@@ -77,6 +77,11 @@ class Router {
   /// The body cap of a request target: max_upload_bytes for a road-log upload, else max_body_bytes.
   std::size_t body_limit_for(std::string_view target) const;
 
+  /// Before the body of a request with a large cap (an upload) is read: the
+  /// refusal (405, 401, 403; the connection is then closed) when its header
+  /// does not admit it, so that no one without the right sends megabytes.
+  std::optional<HttpResponse> admit_large_body(const HttpRequest& header_only);
+
   /// 413 for a body over the limit (the session detects it while reading).
   HttpResponse payload_too_large(const HttpRequest& req) const;
 
