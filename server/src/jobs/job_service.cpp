@@ -138,7 +138,8 @@ json plan_json(const db::JobRow& j, const LiveJob* live) {
     out["items"].push_back({{"item", std::string(to_string(order[i]))}, {"planned_s", s}, {"state", state}});
   }
   out["planned_s"] = total;
-  if (live && live->eta_unix_ms > 0 && !live->waiting) out["eta"] = iso_time_or_null(live->eta_unix_ms);
+  // Only while it runs: the row may already say done while its runner still holds it.
+  if (live && live->eta_unix_ms > 0 && !live->waiting && j.state == "running") out["eta"] = iso_time_or_null(live->eta_unix_ms);
   return out;
 }
 
