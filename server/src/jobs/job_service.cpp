@@ -378,6 +378,19 @@ struct JobService::Impl {
         l.waiting = w;
       });
     };
+    // The job waits for a person (a prompt, an upload, the environment) and goes on.
+    auto enter_wait = [&](const std::string& message) {
+      if (!jobs.transition(job.id, current, "awaiting_operator", message))
+        throw std::runtime_error("the job left '" + current + "' while its station held it");
+      current = "awaiting_operator";
+      set_waiting(true);
+    };
+    auto leave_wait = [&](const std::string& message) {
+      if (!jobs.transition(job.id, "awaiting_operator", "running", message))
+        throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
+      current = "running";
+      set_waiting(false);
+    };
     // Outlives the procedures so that a failure can say whether the station could
     // still command the table; every device it connected is left safe on every path.
     JobDevices devices(st);
@@ -389,10 +402,7 @@ struct JobService::Impl {
     auto ask = [&](const Prompt& p) -> PromptAnswer {
       if (auto row = prompts.get(job.id, p.id); row && row->answered) return {row->answer, row->remark, row->answered_by};
       // The job waits before the prompt is visible: whoever sees an open prompt sees the job awaiting its answer.
-      if (!jobs.transition(job.id, current, "awaiting_operator", "waiting for the operator: " + p.text))
-        throw std::runtime_error("the job left '" + current + "' while its station held it");
-      current = "awaiting_operator";
-      set_waiting(true);
+      enter_wait("waiting for the operator: " + p.text);
       db::PromptRow asked;
       asked.job_id = job.id;
       asked.id = p.id;
@@ -414,20 +424,14 @@ struct JobService::Impl {
       }
       record_event("operator", {{"kind", "answer"}, {"id", p.id}, {"answer", row->answer}, {"remark", row->remark},
                                 {"by", row->answered_by}});
-      if (!jobs.transition(job.id, "awaiting_operator", "running", "answered by " + row->answered_by + ": " + p.text))
-        throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
-      current = "running";
-      set_waiting(false);
+      leave_wait("answered by " + row->answered_by + ": " + p.text);
       publish_job(job.id);
       return {row->answer, row->remark, row->answered_by};
     };
     // Waits for what an operator does outside the job (the road logs' uploads).
     auto await_operator = [&](const std::string& what, const std::function<bool()>& ready) {
       if (ready()) return;
-      if (!jobs.transition(job.id, current, "awaiting_operator", "waiting for the operator: " + what))
-        throw std::runtime_error("the job left '" + current + "' while its station held it");
-      current = "awaiting_operator";
-      set_waiting(true);
+      enter_wait("waiting for the operator: " + what);
       publish_job(job.id);
       for (;;) {
         check_continue();
@@ -435,10 +439,7 @@ struct JobService::Impl {
         std::unique_lock lk(m);
         prompt_cv.wait_for(lk, std::chrono::milliseconds(250));
       }
-      if (!jobs.transition(job.id, "awaiting_operator", "running", "done by the operator: " + what))
-        throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
-      current = "running";
-      set_waiting(false);
+      leave_wait("done by the operator: " + what);
       publish_job(job.id);
     };
     // The environment (§6.1), read before each item and simulator run; outside
@@ -497,12 +498,8 @@ struct JobService::Impl {
       const std::string why = reading_text(r->first) + " is outside " + limits_text + " (§6.1)";
       const auto t0 = gps_time_now_ns();
       const auto w0 = Clock::now();
-      if (!jobs.transition(job.id, current, "awaiting_operator",
-                           "holding before " + what + ": " + why + "; it continues once the environment is back within" +
-                               (st.make_environment_sensor ? "" : " (enter a reading: POST /api/v1/jobs/" + std::to_string(job.id) + "/environment)")))
-        throw std::runtime_error("the job left '" + current + "' while its station held it");
-      current = "awaiting_operator";
-      set_waiting(true);
+      enter_wait("holding before " + what + ": " + why + "; it continues once the environment is back within" +
+                               (st.make_environment_sensor ? "" : " (enter a reading: POST /api/v1/jobs/" + std::to_string(job.id) + "/environment)"));
       publish_job(job.id);
       for (;;) {
         check_continue();
@@ -520,10 +517,7 @@ struct JobService::Impl {
         if (lim.admits(r->first)) break;
       }
       const double held_s = std::chrono::duration<double>(Clock::now() - w0).count();
-      if (!jobs.transition(job.id, "awaiting_operator", "running", "the environment is back within " + limits_text))
-        throw std::runtime_error("the job left 'awaiting_operator' while its station held it");
-      current = "running";
-      set_waiting(false);
+      leave_wait("the environment is back within " + limits_text);
       record_event("environment", {{"kind", "hold"}, {"before", what}, {"from_ns", t0}, {"to_ns", gps_time_now_ns()}, {"held_s", held_s},
                                    {"reason", why}});
       char held[32];
