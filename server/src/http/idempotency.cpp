@@ -1,4 +1,5 @@
 #include "idempotency.hpp"
+#include "../common/sha256_hex.hpp"
 
 #include <sodium.h>
 #include <spdlog/spdlog.h>
@@ -19,14 +20,7 @@ std::int64_t now_ms() {
       .count();
 }
 
-std::string sha256_hex(std::string_view text) {
-  std::array<unsigned char, crypto_hash_sha256_BYTES> d{};
-  crypto_hash_sha256(d.data(), reinterpret_cast<const unsigned char*>(text.data()), text.size());
-  std::string hex(d.size() * 2 + 1, '\0');
-  sodium_bin2hex(hex.data(), hex.size(), d.data(), d.size());
-  hex.pop_back();
-  return hex;
-}
+using detail::sha256_hex;
 
 HttpResponse key_reused(const std::string& key, std::string_view path) {
   return Router::problem(422, "Unprocessable Content",

@@ -1,4 +1,5 @@
 #include "navcal/server/jobs/road.hpp"
+#include "../common/sha256_hex.hpp"
 
 #include <sodium.h>
 
@@ -14,14 +15,7 @@ namespace navcal::server::jobs {
 namespace {
 using nlohmann::json;
 
-std::string sha256_hex(std::string_view bytes) {
-  std::array<unsigned char, crypto_hash_sha256_BYTES> d{};
-  crypto_hash_sha256(d.data(), reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size());
-  std::string hex(d.size() * 2 + 1, '\0');
-  sodium_bin2hex(hex.data(), hex.size(), d.data(), d.size());
-  hex.pop_back();
-  return hex;
-}
+using detail::sha256_hex;
 
 /// An sbgCenter export read with week 0 has time tags within the first week.
 bool lacks_week(const std::vector<core::NavEpoch>& nav) {
