@@ -117,6 +117,7 @@ bool JobRepository::transition(std::int64_t id, const std::string& from, const s
   if (from.empty() || to.empty()) throw DbError("a job transition needs both states");
   const std::string sql =
       "UPDATE jobs SET revision = revision + 1, state = ?3, message = ?4,"
+      " progress = CASE WHEN ?3 = 'done' THEN 1.0 ELSE progress END,"
       " started_at_ms = CASE WHEN ?3 = 'running' AND started_at_ms = 0 THEN ?5 ELSE started_at_ms END,"
       " finished_at_ms = CASE WHEN ?3 IN " + std::string(kFinishedStates) + " THEN ?5"
       "   WHEN ?3 IN ('running', 'queued') THEN 0 ELSE finished_at_ms END"

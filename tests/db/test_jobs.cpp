@@ -173,7 +173,9 @@ TEST_F(JobsTest, TransitionsAreCompareAndSet) {
   ASSERT_EQ(jobs.claim_next("st1", "started")->id, b);
   EXPECT_FALSE(jobs.transition(b, "queued", "cancelled", "too late")) << "the runner took it first";
   EXPECT_EQ(jobs.get(b)->state, "running");
+  jobs.set_progress(b, 0.96, "nearly");
   EXPECT_TRUE(jobs.transition(b, "running", "done", "finished"));
+  EXPECT_EQ(jobs.get(b)->progress, 1.0) << "a job is never seen done at less than full progress";
   EXPECT_FALSE(jobs.transition(b + 100, "queued", "running", "")) << "no such job";
   EXPECT_THROW(jobs.transition(b, "", "done", ""), DbError);
 }

@@ -645,7 +645,6 @@ struct JobService::Impl {
       spdlog::error("job {}: no transition from '{}' to '{}'", job.id, current, final_state);
     if (!jobs.transition(job.id, current, final_state, final_message))
       spdlog::error("job {}: it left '{}' while the runner held it; '{}' not recorded", job.id, current, final_state);
-    if (final_state == "done") jobs.set_progress(job.id, 1.0, final_message);
     record("station:" + st.id, "job." + final_state, "job " + std::to_string(job.id) + ": " + final_message);
     publish_job(job.id);
     spdlog::info("job {} on {}: {} — {}", job.id, st.id, final_state, final_message);

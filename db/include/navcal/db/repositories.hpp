@@ -48,6 +48,7 @@ class JobRepository {
   std::optional<JobRow> claim_next(const std::string& station, const std::string& message);
   /// Compare-and-set: moves the job to `to` only if it is in `from`. False when
   /// it was not (another thread moved it first, or there is no such job).
+  /// Reaching `done` sets the progress to 1 in the same statement.
   bool transition(std::int64_t id, const std::string& from, const std::string& to, const std::string& message);
   /// Queued jobs of a station, in the order they will run.
   int queued_count(const std::string& station) const;
