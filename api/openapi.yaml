@@ -687,9 +687,13 @@ paths:
                     type: array
                     items:
                       type: object
-                      required: [name, count, sha256]
+                      required: [name, kind, count, sha256]
                       properties:
                         name: {type: string, examples: [terminal.imu]}
+                        kind:
+                          type: string
+                          enum: [imu, nav, events]
+                          description: 'What the stream holds: IMU samples, navigation epochs (position, velocity, attitude, solution) or events (JSON).'
                         count: {type: integer, format: int64}
                         sha256: {type: string}
                         csv: {type: string, description: 'The file name under /streams/ to download it as CSV.'}
@@ -704,9 +708,10 @@ paths:
       summary: One raw stream as CSV (`terminal.imu.csv`), optionally cut to a device-time window.
       description: |
         `terminal.imu.csv` is in the layout `navcal analyze imu` reads (as record.csv):
-        the samples inside the record's steps. `terminal.nav.csv`,
-        `simulator.truth.csv`, `road.reference.csv` and `road.terminal.csv` are
-        navcal CSV (what `navcal analyze nav|outage|road` reads); the event
+        the samples inside the record's steps. Every navigation stream
+        (`terminal.nav.csv`, `simulator.truth.csv`, `simulator.gnss.csv` (the
+        fixes fed to the terminal), `road.reference.csv`, `road.terminal.csv`)
+        is navcal CSV (what `navcal analyze nav|outage|road` reads); the event
         streams (`operator`, `environment`, `uploads`) are `t_ns,event` rows. 404 names the
         streams the job has.
       parameters:
@@ -1599,6 +1604,13 @@ components:
                   minimum: 0
                   default: 0
                   description: A job whose table results feed the simulator's IMU error model (§7.2.5.1 a); 0 = this job's own table items. A job with neither runs an error-free simulated IMU, stated as a deviation.
+                lever_arm_b_m:
+                  type: array
+                  minItems: 3
+                  maxItems: 3
+                  items: {type: number, minimum: -50, maximum: 50}
+                  default: [0, 0, 0]
+                  description: The GNSS antenna's phase centre from the terminal's IMU in the body frame (x forward, y left, z up) [m]. The simulator makes its fixes there; the terminal must be installed with the same arm.
         priority:
           type: integer
           minimum: 0

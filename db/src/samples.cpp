@@ -352,8 +352,13 @@ std::vector<SampleStore::StreamSummary> SampleStore::streams(std::int64_t job_id
       const std::string name = st.col_text(0);
       if (out.empty() || out.back().name != name) {
         close();
-        out.push_back({name, 0, ""});
+        out.push_back({name, 0, "", StreamKind::Imu});
         h.emplace();
+        const auto first = st.col_blob_view(3);
+        if (first.empty() || first[0] < 1 || first[0] > 3)
+          throw DbError("stream '" + name + "' of job " + std::to_string(job_id) + " has payload format " +
+                        (first.empty() ? std::string("(none)") : std::to_string(first[0])) + "; this navcal reads formats 1–3");
+        out.back().kind = static_cast<StreamKind>(first[0]);
       }
       const auto payload = st.col_blob_view(3);
       h->string(name).i64_le(st.col_int(1)).u64_le(payload.size()).bytes(payload.data(), payload.size());

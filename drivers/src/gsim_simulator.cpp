@@ -10,6 +10,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cmath>
@@ -106,6 +107,7 @@ struct GsimSimulator::Impl {
   bool connected = false, lost = false;
   std::string lost_reason;
   std::deque<core::NavEpoch> truth;
+  std::deque<core::NavEpoch> gnss;
   std::deque<SimEvent> events;
   SimCounters count;
   bool truth_subscribed = false;
@@ -176,11 +178,12 @@ struct GsimSimulator::Impl {
       lost_reason.clear();
       pending.clear();
       truth.clear();
+      gnss.clear();
       events.clear();
     }
     reader = std::thread([this, s] { read_loop(s); });
-    if (cfg.subscribe_truth || cfg.subscribe_pps) {
-      request("SUBSCRIBE", json{{"truth", cfg.subscribe_truth}, {"pps", cfg.subscribe_pps}});
+    if (cfg.subscribe_truth || cfg.subscribe_pps || cfg.subscribe_gnss) {
+      request("SUBSCRIBE", json{{"truth", cfg.subscribe_truth}, {"pps", cfg.subscribe_pps}, {"gnss", cfg.subscribe_gnss}});
       std::lock_guard lk(mu);
       truth_subscribed = cfg.subscribe_truth;
     }
@@ -265,13 +268,14 @@ struct GsimSimulator::Impl {
   /// What one read brought, applied under one lock with one wake-up.
   struct Batch {
     std::vector<core::NavEpoch> truth;
+    std::vector<core::NavEpoch> gnss;
     std::vector<SimEvent> events;
     std::vector<std::pair<std::int64_t, json>> replies;
     std::uint64_t garbage = 0, stray = 0;
   };
 
   void apply(Batch& b) {
-    if (b.truth.empty() && b.events.empty() && b.replies.empty() && b.garbage == 0 && b.stray == 0) return;
+    if (b.truth.empty() && b.gnss.empty() && b.events.empty() && b.replies.empty() && b.garbage == 0 && b.stray == 0) return;
     {
       std::lock_guard lk(mu);
       count.garbage_lines += b.garbage;
@@ -281,6 +285,11 @@ struct GsimSimulator::Impl {
       for (auto& e : b.truth) {
         if (truth.size() >= cfg.truth_queue_capacity) ++count.truth_dropped;
         else truth.push_back(e);
+      }
+      count.gnss_received += b.gnss.size();
+      for (auto& e : b.gnss) {
+        if (gnss.size() >= cfg.gnss_queue_capacity) ++count.gnss_dropped;
+        else gnss.push_back(e);
       }
       for (auto& e : b.events) {
         if (events.size() >= cfg.event_queue_capacity) ++count.events_dropped;
@@ -345,6 +354,28 @@ struct GsimSimulator::Impl {
       e.pitch_rad = number_or_nan(j, "pitch_rad");
       e.roll_rad = number_or_nan(j, "roll_rad");
       b.truth.push_back(e);
+      return;
+    }
+    if (kind == "gnss") {
+      // A fix the simulator's receiver handed the terminal: position and
+      // velocity, its solution type, satellites and PDOP (no attitude).
+      if (!has_t) {
+        ++b.garbage;
+        return;
+      }
+      core::NavEpoch e;
+      e.t = t_it->get<core::GpsTimeNs>();
+      e.lat_rad = number_or_nan(j, "lat_rad");
+      e.lon_rad = number_or_nan(j, "lon_rad");
+      e.height_m = number_or_nan(j, "height_m");
+      e.v_enu_mps = Eigen::Vector3d(number_or_nan(j, "ve_mps"), number_or_nan(j, "vn_mps"), number_or_nan(j, "vu_mps"));
+      e.pdop = number_or_nan(j, "pdop");
+      const auto sats = j.find("satellites");
+      if (sats != j.end() && sats->is_number_integer()) e.satellites = static_cast<int>(std::clamp<std::int64_t>(sats->get<std::int64_t>(), -1, 1000));
+      const auto sol = j.find("solution");
+      if (sol != j.end() && sol->is_string())
+        e.solution = core::parse_nav_solution(sol->get_ref<const std::string&>()).value_or(core::NavSolution::Unknown);
+      b.gnss.push_back(e);
       return;
     }
     SimEvent ev;
@@ -543,6 +574,7 @@ core::GpsTimeNs GsimSimulator::time() {
 }
 
 std::optional<core::NavEpoch> GsimSimulator::next_truth(std::chrono::milliseconds timeout) { return impl_->next(impl_->truth, timeout); }
+std::optional<core::NavEpoch> GsimSimulator::next_gnss(std::chrono::milliseconds timeout) { return impl_->next(impl_->gnss, timeout); }
 std::optional<SimEvent> GsimSimulator::next_event(std::chrono::milliseconds timeout) { return impl_->next(impl_->events, timeout); }
 
 SimCounters GsimSimulator::counters() const {

@@ -282,6 +282,8 @@ TEST_F(SamplesTest, EventsRoundTripAndTheRecordHashCoversEveryStream) {
   EXPECT_EQ(streams[0].count, 2);
   EXPECT_EQ(streams[1].name, "terminal.nav");
   EXPECT_EQ(streams[1].count, 4);
+  EXPECT_EQ(streams[0].kind, SampleStore::StreamKind::Events);
+  EXPECT_EQ(streams[1].kind, SampleStore::StreamKind::Nav);
 }
 
 TEST_F(SamplesTest, PromptsAreAskedOnceAndAnsweredOnce) {

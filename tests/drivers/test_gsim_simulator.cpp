@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <mutex>
+#include <thread>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -346,4 +348,88 @@ TEST(GsimSimulator, AScenarioEndedEarlyFailsTheStepNamingTheSimulatorAndKeepsThe
   const SimStatus after = s.status();
   EXPECT_EQ(after.state, SimState::Ended);
   EXPECT_FALSE(after.gps_on || after.bds_on || after.glonass_on || after.galileo_on) << "the guard switched the RF off";
+}
+
+// The fixes the simulator's receiver hands the terminal come through the
+// protocol as well: every one the in-process feed saw, the same doubles, with
+// their solution, satellites and PDOP, at the GNSS rate, and none while the
+// signal is off.
+TEST(GsimSimulator, ReceiverFixesArriveAsTheFeedHandedThemAndStopDuringAnOutage) {
+  auto clock = std::make_shared<VirtualClock>(100.0, 0);  // 1.5 s of wall time: room to cut and restore on time
+  GsimEmulatorConfig c;
+  c.imu_port = -1;
+  GsimEmulator emu(c, clock);
+  std::mutex mu;
+  std::vector<GnssObservation> fed;
+  SimulatorFeed feed;
+  feed.gnss = [&](const GnssObservation& o) {
+    std::lock_guard lk(mu);
+    fed.push_back(o);
+  };
+  emu.set_feed(feed);
+  emu.start();
+  GsimSimulatorConfig d;
+  d.port = emu.port();
+  d.request_timeout = std::chrono::milliseconds(10000);
+  GsimSimulator s(d);
+  s.connect();
+  s.load(kScenario);
+  SimGnssConfig g;
+  g.rate_hz = 10.0;
+  g.grade = SimGnssGrade::Rtk;
+  g.seed = 7;
+  s.configure_gnss(g);
+  s.arm();
+  s.run();
+  std::vector<core::NavEpoch> got;
+  const core::GpsTimeNs t0 = s.status().scenario_start;
+  bool cut = false, restored = false;
+  core::GpsTimeNs cut_at = 0, restored_at = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  bool ended = false;
+  while (!ended && std::chrono::steady_clock::now() < deadline) {
+    while (auto e = s.next_gnss(std::chrono::milliseconds(0))) got.push_back(*e);
+    while (s.next_truth(std::chrono::milliseconds(0))) {
+    }
+    if (!cut && !got.empty() && got.back().t > t0 + 40 * core::kNsPerSecond) {
+      s.set_signal("ALL", false);
+      cut_at = s.time();
+      cut = true;
+    } else if (cut && !restored && s.time() > cut_at + 20 * core::kNsPerSecond) {
+      restored_at = s.time();  // read before the signal returns: no fix may fall between the two
+      s.set_signal("ALL", true);
+      restored = true;
+    }
+    if (auto ev = s.next_event(std::chrono::milliseconds(5)))
+      ended = ev->kind == SimEvent::Kind::State && ev->state == SimState::Ended;
+  }
+  ASSERT_TRUE(ended);
+  while (auto e = s.next_gnss(std::chrono::milliseconds(0))) got.push_back(*e);
+  ASSERT_TRUE(cut && restored);
+
+  std::lock_guard lk(mu);
+  ASSERT_EQ(got.size(), fed.size()) << "every fix fed to the terminal is on the wire";
+  ASSERT_GT(got.size(), 1000u) << "first " << (got.empty() ? 0 : got.front().t - t0) << " ns, last "
+                               << (got.empty() ? 0 : got.back().t - t0) << " ns, cut " << cut_at - t0 << ", restored " << restored_at - t0;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    ASSERT_EQ(got[i].t, fed[i].fix.t) << i;
+    ASSERT_EQ(got[i].lat_rad, fed[i].fix.lat_rad) << i;
+    ASSERT_EQ(got[i].lon_rad, fed[i].fix.lon_rad) << i;
+    ASSERT_EQ(got[i].height_m, fed[i].fix.height_m) << i;
+    for (int k = 0; k < 3; ++k) ASSERT_EQ(got[i].v_enu_mps[k], fed[i].fix.v_enu_mps[k]) << i;
+    ASSERT_EQ(got[i].solution, core::NavSolution::RtkFixed) << i;
+    ASSERT_EQ(got[i].satellites, fed[i].satellites) << i;
+    ASSERT_GE(got[i].satellites, 4) << i;
+    ASSERT_EQ(got[i].pdop, fed[i].pdop) << i;
+    EXPECT_FALSE(got[i].has_attitude());
+    EXPECT_FALSE(got[i].t > cut_at && got[i].t < restored_at) << "a fix at " << got[i].t << " inside the outage";
+  }
+  // 10 Hz outside the outage: 150 s of scenario less the ≈ 20 s cut.
+  std::size_t gaps = 0;
+  for (std::size_t i = 1; i < got.size(); ++i)
+    if (got[i].t - got[i - 1].t != 100'000'000) ++gaps;
+  EXPECT_EQ(gaps, 1u) << "one gap: the outage";
+  const SimCounters cn = s.counters();
+  EXPECT_EQ(cn.gnss_received, got.size());
+  EXPECT_EQ(cn.gnss_dropped + cn.garbage_lines, 0u);
 }

@@ -26,8 +26,10 @@ namespace navcal::jobtest {
 struct JobBench {
   /// `speed`: virtual seconds per real second; `gyro`: the virtual terminal's truth.
   /// `adjust` changes the station entry before it is registered (e.g. takes its environment sensor away).
+  /// `configure` changes the virtual station's configuration before it starts (e.g. the terminal's lever arm).
   JobBench(double speed, core::GyroErrorModel gyro, double latitude_deg = 39.9, core::AccelErrorModel accel = {},
-           const std::function<void(server::jobs::Station&)>& adjust = {}) {
+           const std::function<void(server::jobs::Station&)>& adjust = {},
+           const std::function<void(drivers::emulators::VirtualStationConfig&)>& configure = {}) {
     dir = std::filesystem::temp_directory_path() /
           ("navcal-jobtest-" + std::to_string(::getpid()) + "-" +
            std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
@@ -39,6 +41,7 @@ struct JobBench {
     vc.terminal.imu.gyro = gyro;
     vc.terminal.imu.accel = accel;
     vc.terminal.seed = 7;
+    if (configure) configure(vc);
     vs = std::make_unique<drivers::emulators::VirtualStation>(vc);
     vs->start();
     service = std::make_unique<server::jobs::JobService>(db, events);

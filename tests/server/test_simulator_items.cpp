@@ -9,10 +9,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <string>
 #include <tuple>
 
+#include "navcal/core/frames.hpp"
 #include "navcal/core/record_compare.hpp"
 #include "navcal/db/repositories.hpp"
 #include "navcal/drivers/formats/record_reader.hpp"
@@ -98,6 +100,28 @@ TEST(SimulatorItems, VelocityPositionAttitudeAndOutageFromTheStoredStreams) {
   EXPECT_GE(store.count(id, "simulator.truth"), static_cast<std::int64_t>(scenario_s * 200 * 0.99));
   EXPECT_GT(store.count(id, "terminal.nav"), 1000);
 
+  // The fixes fed to the terminal: DGNSS at 10 Hz near the truth, none after the cut.
+  const auto fixes = store.read_nav(id, "simulator.gnss", 0, std::numeric_limits<std::int64_t>::max());
+  EXPECT_GE(fixes.size(), static_cast<std::size_t>((2 * 122 + 2 * 122 + 120) * 10 * 0.99));
+  const auto cut_ns = json::parse(steps.back().params_json)["cut_ns"].get<std::int64_t>();
+  ASSERT_EQ(steps.back().item, "outage_hold");
+  const auto all_truth = store.read_nav(id, "simulator.truth", 0, std::numeric_limits<std::int64_t>::max());
+  std::map<std::int64_t, const core::NavEpoch*> truth_at;
+  for (const auto& t : all_truth) truth_at[t.t] = &t;
+  for (const auto& f : fixes) {
+    ASSERT_EQ(f.solution, core::NavSolution::Dgnss);
+    ASSERT_GE(f.satellites, 4);
+    EXPECT_FALSE(f.t > cut_ns + 100'000'000 && f.t <= steps.back().t_end_ns) << "a fix " << f.t - cut_ns << " ns after the cut";
+    const auto t = truth_at.find(f.t);
+    ASSERT_NE(t, truth_at.end()) << "each fix falls on a truth epoch";
+    EXPECT_LT(std::abs(f.height_m - t->second->height_m), 8.0) << "DGNSS: σ_v 0.8 m";
+  }
+  bool listed = false;
+  const json streams = b.service->streams(id)["streams"];
+  for (const auto& s : streams)
+    if (s["name"] == "simulator.gnss") listed = s["kind"] == "nav";
+  EXPECT_TRUE(listed) << b.service->streams(id).dump();
+
   // The exported streams give the same first velocity run through the offline reader.
   const auto& s0 = steps.front();
   ASSERT_EQ(s0.item, "velocity");
@@ -125,6 +149,49 @@ TEST(SimulatorItems, VelocityPositionAttitudeAndOutageFromTheStoredStreams) {
   EXPECT_EQ(st.format, drivers::OutputFormat::Gtimu);
 }
 
+// The lever arm is a job parameter: the simulator makes its fixes at the
+// antenna, the terminal (installed with the same arm) reports its IMU, and the
+// deviation against the truth at the IMU stays at the RTK level.
+TEST(SimulatorItems, TheAntennaLeverArmMovesTheFixesAndNotTheResult) {
+  const Eigen::Vector3d arm(0.8, -0.4, 1.5);
+  jobtest::JobBench b(kSpeed, {}, 39.9, {}, {}, [&](drivers::emulators::VirtualStationConfig& vc) {
+    vc.terminal.nav.lever_arm_b_m = arm;
+  });
+  const json created = b.service->create(json::parse(R"({"station": "virtual-1", "items": ["position"],
+      "params": {"position": {"runs": 1, "wait_s": 60, "record_s": 60},
+                 "simulator": {"grade": "rtk", "lever_arm_b_m": [0.8, -0.4, 1.5]}}})"),
+                                         "tester");
+  const std::int64_t id = created["id"];
+  EXPECT_EQ(created["params"]["simulator"]["lever_arm_b_m"], json::parse("[0.8, -0.4, 1.5]"));
+  const json done = b.wait_finished(id, std::chrono::seconds(600));
+  ASSERT_EQ(done["state"], "done") << done.dump(2);
+  const db::SampleStore store(b.db);
+  const auto steps = db::StepRepository(b.db).for_job(id);
+  ASSERT_EQ(steps.size(), 1u);
+  EXPECT_EQ(json::parse(steps[0].params_json)["lever_arm_b_m"], json::parse("[0.8, -0.4, 1.5]"));
+  const auto all = std::numeric_limits<std::int64_t>::max();
+  const auto fixes = store.read_nav(id, "simulator.gnss", 0, all);
+  std::map<std::int64_t, core::NavEpoch> truth;
+  for (const auto& t : store.read_nav(id, "simulator.truth", 0, all)) truth[t.t] = t;
+  double sum = 0;
+  std::size_t n = 0;
+  for (const auto& f : fixes) {
+    const auto t = truth.find(f.t);
+    ASSERT_NE(t, truth.end());
+    const auto radii = core::radii_of_curvature(t->second.lat_rad);
+    const Eigen::Vector3d d((f.lon_rad - t->second.lon_rad) * (radii.prime_vertical_m + t->second.height_m) * std::cos(t->second.lat_rad),
+                            (f.lat_rad - t->second.lat_rad) * (radii.meridian_m + t->second.height_m), f.height_m - t->second.height_m);
+    sum += d.norm();
+    ++n;
+  }
+  ASSERT_GT(n, 1000u);
+  EXPECT_NEAR(sum / static_cast<double>(n), arm.norm(), 0.1) << "the fixes are at the antenna, " << arm.norm() << " m from the IMU";
+  const json results = b.service->results(id)["results"];
+  const json* p = find(results, "position", "3d", "deviation_m", 1);
+  ASSERT_NE(p, nullptr) << results.dump(2);
+  EXPECT_LT((*p)["value"].get<double>(), 0.5) << "RTK with the arm compensated; unmatched it would be ≈ " << arm.norm() << " m";
+}
+
 TEST(SimulatorItems, RequestsAreCheckedBeforeTheyQueue) {
   jobtest::JobBench b(kSpeed, {});
   const auto status_of = [&](const char* body) {
@@ -143,6 +210,10 @@ TEST(SimulatorItems, RequestsAreCheckedBeforeTheyQueue) {
             std::make_tuple(400, std::string("/params/velocity/output_rate_hz")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["position", "attitude"], "params": {"attitude": {"runs": 2}}})"),
             std::make_tuple(400, std::string("/params/attitude")));
+  EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["position"], "params": {"simulator": {"lever_arm_b_m": [0, 0, 80]}}})"),
+            std::make_tuple(400, std::string("/params/simulator/lever_arm_b_m/2")));
+  EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["position"], "params": {"simulator": {"lever_arm_b_m": [0, 1]}}})"),
+            std::make_tuple(400, std::string("/params/simulator/lever_arm_b_m")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["bias"], "params": {"simulator": {}}})"),
             std::make_tuple(400, std::string("/params/simulator")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["outage_hold"], "params": {"outage_hold": {"after_s": [600, 60]}}})"),

@@ -292,7 +292,7 @@ struct GsimEmulator::Impl {
   std::mt19937_64 garbage_rng{0x5EEDu};  // io thread only
 
   // ── producer → io thread ──
-  enum Kind : std::uint8_t { kState = 0, kPps = 1, kTruth = 2 };
+  enum Kind : std::uint8_t { kState = 0, kPps = 1, kTruth = 2, kGnss = 3 };
   struct Seg {
     Kind kind;
     std::size_t off, len;
@@ -316,7 +316,7 @@ struct GsimEmulator::Impl {
     Session(Impl& o, tcp::socket s, bool ctl) : StreamSession(std::move(s), kMaxClientBacklogBytes), owner(o), control(ctl) {}
     Impl& owner;
     const bool control;
-    bool sub_truth = false, sub_pps = false;
+    bool sub_truth = false, sub_pps = false, sub_gnss = false;
     bool discarding = false;
     std::string line;
 
@@ -474,10 +474,11 @@ struct GsimEmulator::Impl {
       return json{{"t_ns", t}, {"gps_week", wt.week}, {"gps_tow_s", wt.tow_s}};
     }
     if (cmd == "SUBSCRIBE") {
-      a.allow({"truth", "pps"});
+      a.allow({"truth", "pps", "gnss"});
       if (a.has("truth")) s.sub_truth = a.boolean("truth");
       if (a.has("pps")) s.sub_pps = a.boolean("pps");
-      return json{{"truth", s.sub_truth}, {"pps", s.sub_pps}};
+      if (a.has("gnss")) s.sub_gnss = a.boolean("gnss");
+      return json{{"truth", s.sub_truth}, {"pps", s.sub_pps}, {"gnss", s.sub_gnss}};
     }
     if (cmd == "LOAD") return cmd_load(a);
     if (cmd == "IMU_CONFIG") return cmd_imu_config(a);
@@ -854,13 +855,15 @@ struct GsimEmulator::Impl {
         continue;
       }
       if (!all) continue;
-      if (s->sub_truth && s->sub_pps) {
+      if (s->sub_truth && s->sub_pps && s->sub_gnss) {
         s->enqueue(all);
         continue;
       }
       auto mine = std::make_shared<std::string>();
       for (const Seg& g : segs)
-        if (g.kind == kState || (g.kind == kPps && s->sub_pps) || (g.kind == kTruth && s->sub_truth)) mine->append(text, g.off, g.len);
+        if (g.kind == kState || (g.kind == kPps && s->sub_pps) || (g.kind == kTruth && s->sub_truth) ||
+            (g.kind == kGnss && s->sub_gnss))
+          mine->append(text, g.off, g.len);
       if (!mine->empty()) s->enqueue(std::move(mine));
     }
   }
@@ -907,6 +910,36 @@ struct GsimEmulator::Impl {
     return l;
   }
 
+  std::string gnss_line(const GnssObservation& o) {
+    std::string l;
+    l.reserve(360);
+    l += "{\"event\":\"gnss\",\"t_ns\":";
+    append_int(l, o.fix.t);
+    const auto field = [&](const char* k, double v) {
+      l += ",\"";
+      l += k;
+      l += "\":";
+      append_double(l, v);
+    };
+    field("lat_rad", o.fix.lat_rad);
+    field("lon_rad", o.fix.lon_rad);
+    field("height_m", o.fix.height_m);
+    field("ve_mps", o.fix.v_enu_mps.x());
+    field("vn_mps", o.fix.v_enu_mps.y());
+    field("vu_mps", o.fix.v_enu_mps.z());
+    field("sigma_e_m", o.fix.sigma_enu_m.x());
+    field("sigma_n_m", o.fix.sigma_enu_m.y());
+    field("sigma_u_m", o.fix.sigma_enu_m.z());
+    field("sigma_vel_mps", o.fix.sigma_v_enu_mps.x());
+    l += ",\"solution\":\"";
+    l += core::to_string(o.fix.solution);
+    l += "\",\"satellites\":";
+    append_int(l, o.satellites);
+    field("pdop", o.pdop);
+    l += "}\n";
+    return l;
+  }
+
   void emit_truth(Run& r) {
     const core::TruthEpoch& e = r.truth;
     if (truth_handler) truth_handler(core::to_nav_epoch(e));
@@ -941,13 +974,7 @@ struct GsimEmulator::Impl {
     } else {
       r.gm_error = phi * r.gm_error + std::sqrt(1.0 - phi * phi) * w;
     }
-    if (n < 4 || !feed.gnss) {
-      if (n >= 4) {
-        std::lock_guard lk(mu);
-        ++count.gnss_fixes;
-      }
-      return;
-    }
+    if (n < 4) return;  // no fix: the outage
     const Eigen::Matrix3d C_b_n = core::C_b_n_from_euler(core::EulerAngles{e.heading_rad, e.pitch_rad, e.roll_rad});
     const Eigen::Vector3d l_n = C_b_n * r.gnss.lever_arm_b_m;
     // Antenna velocity: v + C_b_n (ω_nb_b × l_b), ω_nb_b = ω_ib_b − C_n_b (ω_ie + ω_en).
@@ -968,7 +995,8 @@ struct GsimEmulator::Impl {
     obs.fix.solution = r.gnss.grade == SimGnssGrade::Rtk ? core::NavSolution::RtkFixed : core::NavSolution::Dgnss;
     obs.satellites = n;
     obs.pdop = Sky::pdop(n);
-    feed.gnss(obs);
+    if (feed.gnss) feed.gnss(obs);
+    deliver(kGnss, gnss_line(obs));
     std::lock_guard lk(mu);
     ++count.gnss_fixes;
   }

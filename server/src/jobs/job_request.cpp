@@ -221,7 +221,7 @@ json OutageHoldParams::to_json() const {
 }
 
 json SimulatorParams::to_json() const {
-  return {{"grade", grade}, {"speed_mps", speed_mps}, {"imu_from_job", imu_from_job}};
+  return {{"grade", grade}, {"speed_mps", speed_mps}, {"imu_from_job", imu_from_job}, {"lever_arm_b_m", lever_arm_b_m}};
 }
 
 json AccelParams::to_json() const { return {{"heading_deg", heading_deg}, {"dwell_s", dwell_s}, {"settle_s", settle_s}}; }
@@ -289,6 +289,18 @@ json JobRequest::to_json() const {
   if (terminal > 0) out["terminal"] = terminal;
   return out;
 }
+
+namespace {
+/// `o[key]`, when present, as three numbers within lo…hi.
+void triple_in(const json& o, const std::string& base, const char* key, std::array<double, 3>& out, double lo, double hi,
+               const std::string& unit) {
+  if (!o.contains(key)) return;
+  const json& a = o[key];
+  const std::string f = base + "/" + key;
+  if (!a.is_array() || a.size() != 3) bad(f, "must be an array of three numbers in " + unit + ", got " + a.dump());
+  for (std::size_t i = 0; i < 3; ++i) out[i] = number_in(a[i], f + "/" + std::to_string(i), lo, hi, unit);
+}
+}  // namespace
 
 JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
   if (!body.is_object()) bad("", "the request body must be a JSON object");
@@ -430,11 +442,7 @@ JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
                                                "u_attitude_deg", "u_time_tag_s", "u_lever_arm_m"});
     auto& p = r.road;
     const auto triple = [&](const char* k, std::array<double, 3>& out, double lo, double hi, const std::string& unit) {
-      if (!o.contains(k)) return;
-      const json& a = o[k];
-      const std::string f = base + "/" + k;
-      if (!a.is_array() || a.size() != 3) bad(f, "must be an array of three numbers in " + unit + ", got " + a.dump());
-      for (std::size_t i = 0; i < 3; ++i) out[i] = number_in(a[i], f + "/" + std::to_string(i), lo, hi, unit);
+      triple_in(o, base, k, out, lo, hi, unit);
     };
     triple("lever_arm_body_m", p.lever_arm_body_m, -50, 50, "m");
     triple("lever_arm_enu_m", p.lever_arm_enu_m, -50, 50, "m");
@@ -446,8 +454,9 @@ JobRequest parse_job_request(const json& body, const RequestLimits& limits) {
   }
   if (params.contains("simulator")) {
     const std::string base = "/params/simulator";
-    const json& o = object_in(params, "simulator", {"grade", "speed_mps", "imu_from_job"});
+    const json& o = object_in(params, "simulator", {"grade", "speed_mps", "imu_from_job", "lever_arm_b_m"});
     auto& p = r.simulator;
+    triple_in(o, base, "lever_arm_b_m", p.lever_arm_b_m, -50, 50, "m");
     if (o.contains("grade")) {
       if (!o["grade"].is_string() || (o["grade"] != "dgnss" && o["grade"] != "rtk"))
         bad(base + "/grade", "must be \"dgnss\" or \"rtk\" (§5.6), got " + o["grade"].dump());

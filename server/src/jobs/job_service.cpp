@@ -196,9 +196,11 @@ struct JobService::Impl {
     try {
       std::int64_t imu = 0, nav = 0, ev = 0;
       for (const auto& s : samples.streams(id)) {
-        if (s.name == "terminal.imu") imu += s.count;
-        else if (s.name == "terminal.nav" || s.name == "simulator.truth" || s.name.starts_with("road.")) nav += s.count;
-        else ev += s.count;
+        switch (s.kind) {
+          case db::SampleStore::StreamKind::Imu: imu += s.count; break;
+          case db::SampleStore::StreamKind::Nav: nav += s.count; break;
+          case db::SampleStore::StreamKind::Events: ev += s.count; break;
+        }
       }
       std::string out = std::to_string(imu) + " samples";
       if (nav) out += ", " + std::to_string(nav) + " navigation epochs";
@@ -788,31 +790,43 @@ nlohmann::json JobService::steps(std::int64_t id) const {
   return out;
 }
 
+namespace {
+const char* stream_kind_name(db::SampleStore::StreamKind k) {
+  switch (k) {
+    case db::SampleStore::StreamKind::Imu: return "imu";
+    case db::SampleStore::StreamKind::Nav: return "nav";
+    case db::SampleStore::StreamKind::Events: return "events";
+  }
+  return "events";
+}
+}  // namespace
+
 nlohmann::json JobService::streams(std::int64_t id) const {
   if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
   json out = {{"job_id", id}, {"record_sha256", impl_->samples.record_hash(id)}, {"streams", json::array()}};
   for (const auto& s : impl_->samples.streams(id))
-    out["streams"].push_back({{"name", s.name}, {"count", s.count}, {"sha256", s.sha256}, {"csv", s.name + ".csv"}});
+    out["streams"].push_back({{"name", s.name}, {"kind", stream_kind_name(s.kind)}, {"count", s.count}, {"sha256", s.sha256},
+                              {"csv", s.name + ".csv"}});
   return out;
 }
 
 std::string JobService::stream_csv(std::int64_t id, const std::string& name, std::int64_t from_ns,
                                    std::int64_t to_ns) const {
   if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
-  bool have = false;
+  std::optional<db::SampleStore::StreamKind> kind;
   std::string names;
   for (const auto& s : impl_->samples.streams(id)) {
-    have = have || s.name == name;
+    if (s.name == name) kind = s.kind;
     names += (names.empty() ? "" : ", ") + s.name;
   }
-  if (!have)
+  if (!kind)
     throw ApiError(404, "Unknown stream",
                    "job " + std::to_string(id) + " has no stream '" + name + "' (streams: " + (names.empty() ? "none" : names) + ")");
   if (to_ns < from_ns) throw ApiError(400, "Invalid query", "to_ns is before from_ns", "to_ns");
   std::ostringstream out;
-  if (name == "terminal.imu") {
+  if (*kind == db::SampleStore::StreamKind::Imu) {
     write_turntable_record_csv(impl_->db, id, out, {from_ns, to_ns});
-  } else if (name == "terminal.nav" || name == "simulator.truth" || name.starts_with("road.")) {
+  } else if (*kind == db::SampleStore::StreamKind::Nav) {
     // The navcal CSV columns `navcal analyze nav|outage` reads (with the solution column).
     drivers::formats::write_nav_csv(out, impl_->samples.read_nav(id, name, from_ns, to_ns));
   } else {

@@ -79,6 +79,7 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
 
   NavRecorder nav(ctx.store, ctx.job_id, "terminal.nav");
   NavRecorder truth(ctx.store, ctx.job_id, "simulator.truth");
+  NavRecorder fixes(ctx.store, ctx.job_id, "simulator.gnss");
 
   auto& sim = ctx.devices.simulator();
   sim.load(default_scenario_json(ctx.station, start, r.scenario_s, req.simulator.speed_mps), start);
@@ -90,6 +91,8 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
   drivers::SimGnssConfig gnss;
   gnss.grade = req.simulator.grade == "rtk" ? drivers::SimGnssGrade::Rtk : drivers::SimGnssGrade::Dgnss;
   gnss.seed = seed_of(ctx.job_id, r.item, r.run, 1);
+  const auto& arm = req.simulator.lever_arm_b_m;
+  gnss.lever_arm_b_m = Eigen::Vector3d(arm[0], arm[1], arm[2]);
   sim.configure_gnss(gnss);
   sim.arm();
   sim.run();
@@ -116,6 +119,12 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
       any_truth = true;
     }
     if (any_truth) truth_wall = Clock::now();
+    // The receiver's fixes handed to the terminal (10 Hz; none while cut).
+    for (int k = 0; k < 4000; ++k) {
+      auto g = sim.next_gnss(std::chrono::milliseconds(0));
+      if (!g) break;
+      fixes.add(*g);
+    }
     for (int k = 0; k < 4000; ++k) {
       auto n = term.next_nav(std::chrono::milliseconds(k == 0 && !any_truth ? 20 : 0));
       if (!n) break;
@@ -152,15 +161,19 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
                                                   json(core::seconds_between(start, last_nav)).dump() + " s into the scenario)");
   }
   sim.stop();
+  // Fixes come on the truth's connection in time order: those up to the end are in.
+  while (auto g = sim.next_gnss(std::chrono::milliseconds(0))) fixes.add(*g);
   nav.flush();
   truth.flush();
+  fixes.flush();
   json params = {{"run", r.run},
                  {"start_ns", start},
                  {"scenario_s", r.scenario_s},
                  {"output_rate_hz", r.output_rate_hz},
                  {"grade", req.simulator.grade},
                  {"imu_seed", imu.seed},
-                 {"gnss_seed", gnss.seed}};
+                 {"gnss_seed", gnss.seed},
+                 {"lever_arm_b_m", arm}};
   GpsTimeNs t0 = t_window, t1 = t_window + ns_from_s(r.record_s);
   if (cut_ns) {
     params["cut_ns"] = *cut_ns;

@@ -153,10 +153,13 @@ class SampleStore {
 
   /// One stream of a job's record: its sample count and the SHA-256 of its
   /// blocks alone (record_hash's layout over that stream's blocks).
+  /// What a stream holds, by its blocks' payload format.
+  enum class StreamKind : std::uint8_t { Imu = 1, Nav = 2, Events = 3 };
   struct StreamSummary {
     std::string name;
     std::int64_t count = 0;
     std::string sha256;
+    StreamKind kind = StreamKind::Imu;  ///< from its first block (read_* refuse a stream of another kind)
   };
   /// The latest device time tag of any sample of any job (0 for an empty store).
   core::GpsTimeNs latest_time_ns() const;

@@ -5,9 +5,9 @@
 // what does not fit is counted, never silently lost). Every request has a
 // timeout; a refusal or a timeout is a DeviceError naming the simulator
 // ("simulator 127.0.0.1:4711: no reply to RUN within 2 s"). After the
-// connection is lost every call throws; next_truth/next_event first drain what
-// arrived. connect() subscribes to truth (and PPS), so the truth record comes
-// through the protocol.
+// connection is lost every call throws; next_truth/next_gnss/next_event first
+// drain what arrived. connect() subscribes to truth, the receiver's fixes and
+// PPS, so the truth and GNSS records come through the protocol.
 #include <chrono>
 #include <cstddef>
 #include <memory>
@@ -23,9 +23,11 @@ struct GsimSimulatorConfig {
   std::chrono::milliseconds connect_timeout{2000};
   std::chrono::milliseconds request_timeout{2000};
   std::size_t truth_queue_capacity = 2'000'000;  ///< epochs (≈ 2.8 h at 200 Hz) before new ones are dropped (counted)
+  std::size_t gnss_queue_capacity = 200'000;  ///< fixes (≈ 5.5 h at 10 Hz)
   std::size_t event_queue_capacity = 100'000;
   bool subscribe_truth = true;
   bool subscribe_pps = true;
+  bool subscribe_gnss = true;
 };
 
 class GsimSimulator final : public NavSimulator {
@@ -50,6 +52,7 @@ class GsimSimulator final : public NavSimulator {
   void set_power(double offset_db) override;
   core::GpsTimeNs time() override;
   std::optional<core::NavEpoch> next_truth(std::chrono::milliseconds timeout) override;
+  std::optional<core::NavEpoch> next_gnss(std::chrono::milliseconds timeout) override;
   std::optional<SimEvent> next_event(std::chrono::milliseconds timeout) override;
   SimCounters counters() const override;
 

@@ -118,6 +118,8 @@ struct SimCounters {
   std::uint64_t garbage_lines = 0;    ///< lines that were neither a reply nor an event (skipped)
   std::uint64_t stray_replies = 0;    ///< replies to no pending request (late after a timeout)
   std::uint64_t truth_dropped = 0;    ///< truth epochs lost to a full queue
+  std::uint64_t gnss_received = 0;    ///< receiver fixes
+  std::uint64_t gnss_dropped = 0;     ///< fixes lost to a full queue
   std::uint64_t events_dropped = 0;   ///< events lost to a full queue
 };
 
@@ -156,6 +158,10 @@ class NavSimulator {
   /// Next truth epoch (200 Hz, in order); nullopt on timeout. After the link is
   /// lost, drains what arrived and then throws DeviceError.
   virtual std::optional<core::NavEpoch> next_truth(std::chrono::milliseconds timeout) = 0;
+  /// Next GNSS fix the simulator handed the terminal (position, velocity,
+  /// solution, satellites, PDOP; no attitude), in order; nullopt on timeout or
+  /// from a simulator that does not report its fixes; throws as next_truth.
+  virtual std::optional<core::NavEpoch> next_gnss(std::chrono::milliseconds timeout) = 0;
   /// Next state change or 1 PPS event; nullopt on timeout; throws as next_truth.
   virtual std::optional<SimEvent> next_event(std::chrono::milliseconds timeout) = 0;
   virtual SimCounters counters() const = 0;

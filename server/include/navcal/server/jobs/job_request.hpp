@@ -134,6 +134,10 @@ struct SimulatorParams {
   /// A job whose table results feed the simulator's IMU error model (§7.2.5.1 a);
   /// 0: this job's own table items (they run first).
   std::int64_t imu_from_job = 0;
+  /// The GNSS antenna's phase centre from the terminal's IMU, body frame (x
+  /// forward, y left, z up) [m]: the simulator makes its fixes there. The
+  /// terminal is installed with the same arm (its own configuration).
+  std::array<double, 3> lever_arm_b_m{0, 0, 0};
   nlohmann::json to_json() const;
 };
 

@@ -5,8 +5,9 @@
 // restarted; the scenario is loaded to start on a whole second ahead of the
 // terminal's clock, the simulated IMU is given the error model of the table
 // results (§7.2.5.1 a) and the GNSS the grade asked for; the simulator's truth
-// (simulator.truth, 200 Hz) and the terminal's solutions (terminal.nav) are
-// recorded as they arrive, and the run is tagged as a `simulator_run` step
+// (simulator.truth, 200 Hz), the fixes its receiver hands the terminal
+// (simulator.gnss) and the terminal's solutions (terminal.nav) are recorded
+// as they arrive, and the run is tagged as a `simulator_run` step
 // over its recording window. The results come from the stored streams
 // (analysis.hpp). Every exit path leaves the scenario stopped and the RF off
 // (JobDevices), and the terminal back on its own IMU and raw output.

@@ -11,6 +11,10 @@
 //            {"event": "pps", "t_ns": …, "gps_week": …, "gps_tow_s": …}     (SUBSCRIBE pps)
 //            {"event": "truth", "t_ns": …, "lat_rad", "lon_rad", "height_m",
 //             "ve_mps", "vn_mps", "vu_mps", "heading_rad", "pitch_rad", "roll_rad"} (SUBSCRIBE truth)
+//            {"event": "gnss", "t_ns": …, "lat_rad", "lon_rad", "height_m", "ve_mps", "vn_mps", "vu_mps",
+//             "sigma_e_m", "sigma_n_m", "sigma_u_m", "sigma_vel_mps", "solution": "dgnss"|"rtk-fixed",
+//             "satellites", "pdop"}   (SUBSCRIBE gnss): each fix the receiver makes from the RF and hands
+//             the terminal (the antenna's position, lever arm and errors applied); none while < 4 satellites
 //   Doubles are written in their shortest exact form (std::to_chars), so truth
 //   read back is bit-identical to core::generate_truth.
 // Commands (state names as SimState's to_string):
@@ -29,7 +33,7 @@
 //   SIGNAL {"system": "ALL"|"GPS"|"BDS"|"GLONASS"|"GALILEO" | "satellite": "G05", "on": bool}
 //   POWER {"offset_db"}     −40…+60 dB about the nominal −130 dBm (§6.3.2: −170…−70 dBm)
 //   GET_TIME                → data {"t_ns", "gps_week", "gps_tow_s"}
-//   SUBSCRIBE {"truth"?: bool, "pps"?: bool}   per connection; state events go to everyone
+//   SUBSCRIBE {"truth"?: bool, "pps"?: bool, "gnss"?: bool}   per connection; state events go to everyone
 // A command refused in the current state names it ("RUN needs state armed,
 // simulator is ready"); malformed JSON, wrong types, unknown commands or fields
 // get an error reply naming the problem and the connection stays usable.
