@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # A whole first calibration at the specification's durations (every item with
-# its defaults: about 6.5 h of device time) on one virtual station, through the
+# its defaults: about 6.5 h of planned device time) on one virtual station, through the
 # REST API as a LIMS drives it (the checklist answered as a client). Target: at
 # most 90 s of wall time on two cores, i.e. at least 250x real time, every raw
 # sample stored. Prints the device time of the record, the wall time, the
@@ -54,11 +54,15 @@ if j["state"] != "done":
 steps = call("GET", f"/jobs/{jid}/steps")["steps"]
 first = min(s["t_start_ns"] for s in steps if s["kind"] != "prompt")
 lastt = max(s["t_end_ns"] for s in steps if s["kind"] != "prompt")
-device_s = (lastt - first) * 1e-9
+span_s = (lastt - first) * 1e-9
+# The procedure's device time is the plan's (every item's settling, dwells,
+# rate steps and scenarios); the record's span also holds the pauses between
+# steps, which run longer than the plan when the station's clock runs ahead.
+device_s = j["plan"]["planned_s"]
 streams = call("GET", f"/jobs/{jid}/streams")["streams"]
 print(f"first calibration at the specification's durations, virtual speed {speed:g}x: "
-      f"{device_s / 3600:.2f} h of device time in {wall:.1f} s wall = {device_s / wall:.0f}x real time "
-      f"(target >= 250x, <= 90 s)")
+      f"{device_s / 3600:.2f} h of planned device time in {wall:.1f} s wall = {device_s / wall:.0f}x real time "
+      f"(target >= 250x, <= 90 s); the record spans {span_s / 3600:.2f} h")
 for s in streams:
     print(f"  {s['name']}: {s['count']} stored")
 print(f"  {len(call('GET', f'/jobs/{jid}/results')['results'])} results")

@@ -339,6 +339,15 @@ core::GpsTimeNs SampleStore::latest_time_ns() const {
   });
 }
 
+core::GpsTimeNs SampleStore::latest_time_ns(std::int64_t job_id, const std::string& stream) const {
+  return detail::with_purpose("reading the latest time tag of stream '" + stream + "' of job " + std::to_string(job_id), [&] {
+    auto st = db_->prepare("SELECT COALESCE(MAX(t_max_ns), 0) FROM imu_blocks WHERE job_id = ? AND stream = ?");
+    st.bind(1, job_id).bind(2, stream);
+    st.step();
+    return static_cast<core::GpsTimeNs>(st.col_int(0));
+  });
+}
+
 std::vector<SampleStore::StreamSummary> SampleStore::streams(std::int64_t job_id) const {
   return detail::with_purpose("listing the streams of job " + std::to_string(job_id), [&] {
     std::vector<StreamSummary> out;

@@ -555,8 +555,9 @@ void GsimSimulator::stop() noexcept {
   }
 }
 
-void GsimSimulator::set_signal(const std::string& target, bool on) {
+void GsimSimulator::set_signal(const std::string& target, bool on, std::optional<core::GpsTimeNs> at) {
   json args{{"on", on}};
+  if (at) args["at_ns"] = *at;
   if (target == "ALL" || target == "GPS" || target == "BDS" || target == "GLONASS" || target == "GALILEO") args["system"] = target;
   else args["satellite"] = target;
   impl_->request("SIGNAL", std::move(args));

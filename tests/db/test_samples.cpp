@@ -284,6 +284,10 @@ TEST_F(SamplesTest, EventsRoundTripAndTheRecordHashCoversEveryStream) {
   EXPECT_EQ(streams[1].count, 4);
   EXPECT_EQ(streams[0].kind, SampleStore::StreamKind::Events);
   EXPECT_EQ(streams[1].kind, SampleStore::StreamKind::Nav);
+  EXPECT_EQ(store.latest_time_ns(job, "operator"), 250);
+  EXPECT_EQ(store.latest_time_ns(job, "terminal.nav"), make_nav(1000, 4).back().t);
+  EXPECT_EQ(store.latest_time_ns(job, "simulator.truth"), 0) << "no such stream";
+  EXPECT_EQ(store.latest_time_ns(job + 1, "operator"), 0) << "another job's";
 }
 
 TEST_F(SamplesTest, PromptsAreAskedOnceAndAnsweredOnce) {

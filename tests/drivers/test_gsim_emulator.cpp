@@ -437,3 +437,70 @@ TEST(GsimEmulator, SatellitesSystemsAndPowerFollowTheSkyModel) {
   EXPECT_EQ(st.state, SimState::Ready);
   EXPECT_DOUBLE_EQ(st.scenario_duration_s, 120.0);
 }
+
+// A client that reads slower than the clock produces is not outrun: the
+// producer waits for it (back-pressure), so the scenario time it reports stays
+// with what the client has seen instead of running off with the clock, the
+// client keeps its connection (instead of being dropped at its backlog
+// limit), and every truth epoch arrives in order. Without it, at 4000× for
+// three seconds the clock would be 12000 s in while the reader has taken a
+// small part of that.
+TEST(GsimEmulator, ASlowReaderHoldsTheProducerBackInsteadOfBeingOutrun) {
+  Bench b(4000.0, -1);
+  b.emu->start();
+  RawClient c(b.emu->port());
+  const json sub = request(c, {{"id", 1}, {"cmd", "SUBSCRIBE"}, {"truth", true}});
+  ASSERT_TRUE(sub.value("ok", false)) << sub.dump();
+  const json scenario = json::parse(R"({"start": {"gps_week": 2300, "gps_tow_s": 345600.0},
+      "initial": {"lat_deg": 39.9, "lon_deg": 116.3, "height_m": 50.0, "speed_mps": 10.0},
+      "segments": [{"type": "accelerate", "duration_s": 20000.0, "change": 0.0}]})");
+  ASSERT_TRUE(request(c, {{"id", 2}, {"cmd", "LOAD"}, {"scenario", scenario}}).value("ok", false));
+  ASSERT_TRUE(request(c, {{"id", 3}, {"cmd", "ARM"}}).value("ok", false));
+  const auto wall0 = std::chrono::steady_clock::now();
+  const json run = request(c, {{"id", 4}, {"cmd", "RUN"}});
+  ASSERT_TRUE(run.value("ok", false)) << run.dump();
+  const std::int64_t start = run["data"]["start_ns"];
+  // Read about 40 lines a millisecond (8 000 scenario seconds' worth of truth
+  // in 3 s would need 530 a millisecond) for three seconds.
+  std::int64_t last_t = 0, count = 0;
+  bool in_order = true;
+  while (std::chrono::steady_clock::now() - wall0 < std::chrono::seconds(3)) {
+    for (int k = 0; k < 40; ++k) {
+      const std::string l = c.line(5000);
+      ASSERT_FALSE(l.empty()) << "the slow reader lost its connection after " << count << " epochs";
+      if (l.find("\"truth\"") == std::string::npos) continue;
+      const std::int64_t t = json::parse(l)["t_ns"];
+      in_order = in_order && t == (count == 0 ? t : last_t + 5'000'000);
+      last_t = t;
+      ++count;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  const double clock_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() * 4000.0;
+  c.send_line(json{{"id", 5}, {"cmd", "GET_TIME"}}.dump());
+  std::string reply;
+  for (;;) {
+    const std::string l = c.line(10000);
+    ASSERT_FALSE(l.empty()) << "no reply to GET_TIME";
+    if (l.find("\"truth\"") != std::string::npos) {
+      const std::int64_t t = json::parse(l)["t_ns"];
+      in_order = in_order && t == last_t + 5'000'000;
+      last_t = t;
+      ++count;
+      continue;
+    }
+    if (l.find("\"id\":5") != std::string::npos) {
+      reply = l;
+      break;
+    }
+  }
+  EXPECT_TRUE(in_order) << "every epoch once, in order, at 200 Hz";
+  const double seen_s = (last_t - start) * 1e-9;
+  const double reported_s = (json::parse(reply)["data"]["t_ns"].get<std::int64_t>() - start) * 1e-9;
+  EXPECT_GT(seen_s, 10.0);
+  EXPECT_GE(reported_s, seen_s) << "the time reported is at least what the reader has seen";
+  EXPECT_LT(reported_s, seen_s + 400.0) << "held back with the reader, not with the clock at " << clock_s << " s";
+  EXPECT_LT(seen_s, clock_s / 2) << "the reader was slower than the clock, as intended";
+  EXPECT_EQ(b.emu->counters().slow_clients_dropped, 0u);
+  request(c, {{"id", 6}, {"cmd", "STOP"}});
+}

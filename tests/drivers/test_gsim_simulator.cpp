@@ -433,3 +433,46 @@ TEST(GsimSimulator, ReceiverFixesArriveAsTheFeedHandedThemAndStopDuringAnOutage)
   EXPECT_EQ(cn.gnss_received, got.size());
   EXPECT_EQ(cn.gnss_dropped + cn.garbage_lines, 0u);
 }
+
+// A timed SIGNAL takes effect exactly at its scenario time, however far the
+// reader lags: the last fix is the one before it, and a time already
+// produced, or a timed change with no scenario armed, is refused by name.
+TEST(GsimSimulator, ATimedCutTakesEffectExactlyAtItsScenarioTime) {
+  auto clock = std::make_shared<VirtualClock>(2000.0, 0);
+  GsimEmulatorConfig c;
+  c.imu_port = -1;
+  GsimEmulator emu(c, clock);
+  emu.start();
+  GsimSimulatorConfig d;
+  d.port = emu.port();
+  d.request_timeout = std::chrono::milliseconds(10000);
+  GsimSimulator s(d);
+  s.connect();
+  EXPECT_NE(device_error_of([&] { s.set_signal("ALL", false, 1); }).find("needs state armed or running"), std::string::npos);
+  s.load(kScenario);
+  SimGnssConfig g;
+  g.rate_hz = 10.0;
+  s.configure_gnss(g);
+  s.arm();
+  const core::GpsTimeNs t0 = s.status().scenario_start;
+  const core::GpsTimeNs cut = t0 + 60'050'000'000;  // between two fixes
+  s.set_signal("ALL", false, cut);
+  EXPECT_NE(device_error_of([&] { s.set_signal("ALL", true, t0 - 1); }).find("after the scenario time produced so far"), std::string::npos);
+  s.run();
+  std::vector<core::NavEpoch> fixes;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  bool ended = false;
+  while (!ended && std::chrono::steady_clock::now() < deadline) {
+    while (auto f = s.next_gnss(std::chrono::milliseconds(0))) fixes.push_back(*f);
+    while (s.next_truth(std::chrono::milliseconds(0))) {
+    }
+    if (auto ev = s.next_event(std::chrono::milliseconds(5)))
+      ended = ev->kind == SimEvent::Kind::State && ev->state == SimState::Ended;
+  }
+  ASSERT_TRUE(ended);
+  while (auto f = s.next_gnss(std::chrono::milliseconds(0))) fixes.push_back(*f);
+  ASSERT_FALSE(fixes.empty());
+  EXPECT_EQ(fixes.back().t, t0 + 60'000'000'000) << "the last fix is the one before the cut, and none after it";
+  EXPECT_EQ(fixes.size(), 601u) << "0 … 60 s at 10 Hz";
+  EXPECT_FALSE(s.status().gps_on) << "the cut stays in effect";
+}

@@ -96,7 +96,7 @@ TEST(SimulatorItems, VelocityPositionAttitudeAndOutageFromTheStoredStreams) {
   EXPECT_EQ(runs["attitude"], 0) << "attitude shares the position runs";
   EXPECT_EQ(runs["outage_hold"], 1);
   const db::SampleStore store(b.db);
-  const double scenario_s = 2 * 122 + 2 * 122 + (120 + 60 + 30 + 5);
+  const double scenario_s = 2 * 122 + 2 * 122 + (120 + 30 + 5);
   EXPECT_GE(store.count(id, "simulator.truth"), static_cast<std::int64_t>(scenario_s * 200 * 0.99));
   EXPECT_GT(store.count(id, "terminal.nav"), 1000);
 

@@ -9,6 +9,8 @@
 // Writing: buffers are queued and written one at a time, in order. A client
 // whose backlog would pass `max_backlog_bytes` is dropped: too slow to keep, and
 // a stream must not hold unbounded memory for it.
+// `total_queued` (optional, shared by an emulator's sessions) counts the bytes
+// queued in all of them: what a producer waits on for back-pressure.
 // Closing: begin_close() sends what is queued, then FIN; drop() closes at once
 // and forgets the queue. Either way the derived session's on_gone() runs once,
 // last (the owner removes the session from its set there).
@@ -20,6 +22,7 @@
 //   void on_overflow();                              // before a drop for backlog (count it)
 //   void on_gone();                                  // the session is closed: forget it
 #include <array>
+#include <atomic>
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -116,8 +119,10 @@ class IoThread {
 template <class Derived>
 class StreamSession : public std::enable_shared_from_this<Derived> {
  public:
-  StreamSession(boost::asio::ip::tcp::socket socket, std::size_t max_backlog_bytes)
-      : socket_(std::move(socket)), max_backlog_bytes_(max_backlog_bytes) {}
+  StreamSession(boost::asio::ip::tcp::socket socket, std::size_t max_backlog_bytes,
+                std::atomic<std::size_t>* total_queued = nullptr)
+      : socket_(std::move(socket)), max_backlog_bytes_(max_backlog_bytes), total_queued_(total_queued) {}
+  ~StreamSession() { forget_queued(); }
 
   void start() { do_read(); }
 
@@ -131,6 +136,7 @@ class StreamSession : public std::enable_shared_from_this<Derived> {
       return;
     }
     queued_bytes_ += buf->size();
+    if (total_queued_) total_queued_->fetch_add(buf->size());
     out_.push_back(std::move(buf));
     if (!writing_) do_write();
   }
@@ -149,7 +155,7 @@ class StreamSession : public std::enable_shared_from_this<Derived> {
     boost::system::error_code ignored;
     socket_.close(ignored);
     out_.clear();
-    queued_bytes_ = 0;
+    forget_queued();
     derived().on_gone();
   }
 
@@ -158,6 +164,11 @@ class StreamSession : public std::enable_shared_from_this<Derived> {
 
  private:
   Derived& derived() { return static_cast<Derived&>(*this); }
+
+  void forget_queued() {
+    if (total_queued_ && queued_bytes_) total_queued_->fetch_sub(queued_bytes_);
+    queued_bytes_ = 0;
+  }
 
   void do_read() {
     socket_.async_read_some(boost::asio::buffer(rx_),
@@ -190,6 +201,7 @@ class StreamSession : public std::enable_shared_from_this<Derived> {
       return;
     }
     queued_bytes_ -= out_.front()->size();
+    if (total_queued_) total_queued_->fetch_sub(out_.front()->size());
     out_.pop_front();
     if (!out_.empty()) do_write();
     else if (closing_) finish_close();
@@ -206,6 +218,7 @@ class StreamSession : public std::enable_shared_from_this<Derived> {
 
   boost::asio::ip::tcp::socket socket_;
   const std::size_t max_backlog_bytes_;
+  std::atomic<std::size_t>* total_queued_ = nullptr;
   std::deque<std::shared_ptr<const std::string>> out_;
   std::size_t queued_bytes_ = 0;
   bool writing_ = false, closing_ = false, dropped_ = false;

@@ -44,6 +44,13 @@ constexpr std::size_t kMaxClientBacklogBytes = 64u << 20;  // per client, then i
 constexpr std::size_t kMaxOutboxBytes = 32u << 20;         // producer → io thread; the producer waits beyond it
 constexpr std::size_t kMaxItemsPerBatch = 20000;           // items produced under one lock
 constexpr double kBatchQuantum_s = 0.001;                  // real time between batches
+// Back-pressure: while more than this waits to be sent (to this simulator's
+// clients, and by the terminal it feeds), the producer waits for the readers
+// (up to kBackpressureWait at a time; a client that stops reading is dropped
+// at its backlog limit instead). Scenario time then runs behind the clock:
+// what the clients have seen is what has happened.
+constexpr std::size_t kBackpressureBytes = 1u << 20;
+constexpr auto kBackpressureWait = std::chrono::seconds(5);
 constexpr double kNominalCn0_dBHz = 45.0;
 constexpr double kTrackingThreshold_dB = -15.0;
 constexpr double kPowerMin_dB = -40.0, kPowerMax_dB = 60.0;
@@ -227,6 +234,8 @@ std::string state_list(std::initializer_list<SimState> states) {
 
 struct GsimEmulator::Impl {
   struct Session;
+  /// Bytes queued in every session (first: it outlives them).
+  std::atomic<std::size_t> queued_total{0};
 
   Impl(GsimEmulatorConfig c, std::shared_ptr<const VirtualClock> clk)
       : cfg(std::move(c)), clock(std::move(clk)), gtimu_line_bytes(longest_gtimu_line()) {
@@ -256,6 +265,7 @@ struct GsimEmulator::Impl {
     Eigen::Vector3d gm_error = Eigen::Vector3d::Zero();
     bool gm_started = false;
     core::GpsTimeNs start = 0, end = 0, clock_origin = 0;
+    core::GpsTimeNs produced = 0;  ///< every item up to this scenario time has been produced
     std::int64_t gnss_period_ns = 0, delay_ns = 0;
     bool have_truth = false, have_imu = false;
     core::TruthEpoch truth, imu_epoch;
@@ -277,6 +287,15 @@ struct GsimEmulator::Impl {
   /// sky in effect at its own time tag, however far the producer is behind
   /// the clock. front() is in effect; the producer drops what it has passed.
   std::deque<std::pair<core::GpsTimeNs, Sky>> sky_changes;
+  /// SIGNAL changes timed for a scenario time ahead ("at_ns"), in time order;
+  /// the producer applies each when the scenario reaches it.
+  struct TimedSignal {
+    core::GpsTimeNs at = 0;
+    std::string system, satellite;
+    bool on = false;
+  };
+  std::deque<TimedSignal> timed_signals;
+  std::atomic<core::GpsTimeNs> next_timed_signal{std::numeric_limits<core::GpsTimeNs>::max()};
   std::unique_ptr<Run> run;
   core::GpsTimeNs sim_time = 0;
   std::string last_error;
@@ -313,7 +332,8 @@ struct GsimEmulator::Impl {
   // A client of the control port (requests in, replies and subscribed events
   // out) or of the IMU output port (the stream only; what it sends is ignored).
   struct Session : detail::StreamSession<Session> {
-    Session(Impl& o, tcp::socket s, bool ctl) : StreamSession(std::move(s), kMaxClientBacklogBytes), owner(o), control(ctl) {}
+    Session(Impl& o, tcp::socket s, bool ctl)
+        : StreamSession(std::move(s), kMaxClientBacklogBytes, &o.queued_total), owner(o), control(ctl) {}
     Impl& owner;
     const bool control;
     bool sub_truth = false, sub_pps = false, sub_gnss = false;
@@ -660,6 +680,8 @@ struct GsimEmulator::Impl {
     {
       std::lock_guard lk(mu);
       run = std::move(r);
+      timed_signals.clear();
+      next_timed_signal = std::numeric_limits<core::GpsTimeNs>::max();
       sky_changes.clear();
       sky_changes.emplace_back(std::numeric_limits<std::int64_t>::min(), sky);
     }
@@ -686,39 +708,83 @@ struct GsimEmulator::Impl {
   }
 
   json cmd_signal(const Args& a) {
-    a.allow({"system", "satellite", "on"});
+    a.allow({"system", "satellite", "on", "at_ns"});
     if (!a.has("on")) throw BadRequest("SIGNAL: on (true or false) is missing");
     const bool on = a.boolean("on");
     if (a.has("system") == a.has("satellite")) throw BadRequest("SIGNAL: give exactly one of system (ALL, GPS, BDS, GLONASS, GALILEO) or satellite (e.g. G05)");
-    std::lock_guard lk(mu);
+    TimedSignal t;
+    t.on = on;
     if (a.has("system")) {
-      const std::string sys = a.string("system");
-      if (sys == "ALL") {
-        sky.system_on.fill(on);
-        if (on) sky.satellites_off.clear();
-      } else {
-        int idx = -1;
-        for (int i = 0; i < 4; ++i)
-          if (sys == kSystemNames[i]) idx = i;
-        if (idx < 0) throw BadRequest("SIGNAL: system '" + sys + "' is not one of ALL, GPS, BDS, GLONASS, GALILEO");
-        sky.system_on[static_cast<std::size_t>(idx)] = on;
-      }
+      t.system = a.string("system");
+      if (t.system != "ALL" && system_index(t.system) < 0)
+        throw BadRequest("SIGNAL: system '" + t.system + "' is not one of ALL, GPS, BDS, GLONASS, GALILEO");
     } else {
       const std::string sat = a.string("satellite");
       const auto p = parse_sat_id(sat);
       if (!p) throw BadRequest("SIGNAL: satellite '" + sat + "' is not a satellite id (G01…G32, C01…C63, R01…R24, E01…E36)");
-      const std::string id = sat_id(p->first, p->second);
-      if (on) sky.satellites_off.erase(id);
-      else sky.satellites_off.insert(id);
+      t.satellite = sat_id(p->first, p->second);
     }
+    std::lock_guard lk(mu);
+    if (a.has("at_ns")) {
+      // Timed: at a scenario time of the armed or running scenario, not yet produced.
+      t.at = a.integer("at_ns");
+      if ((state != SimState::Armed && state != SimState::Running) || !run)
+        throw BadRequest("SIGNAL at_ns needs state armed or running, simulator is " + std::string(to_string(state)));
+      const core::GpsTimeNs done = state == SimState::Running ? sim_time : run->start;
+      if (t.at <= done || t.at > run->end)
+        throw BadRequest("SIGNAL: at_ns must be after the scenario time produced so far (" + std::to_string(done) +
+                         ") and within the scenario (to " + std::to_string(run->end) + ")");
+      const auto pos = std::upper_bound(timed_signals.begin(), timed_signals.end(), t.at,
+                                        [](core::GpsTimeNs v, const TimedSignal& x) { return v < x.at; });
+      timed_signals.insert(pos, t);
+      next_timed_signal = timed_signals.front().at;
+      return json{{"at_ns", t.at}, {"timed", static_cast<std::int64_t>(timed_signals.size())}};
+    }
+    apply_signal_locked(t);
     note_sky_change_locked();
     const int n = sky.satellites_used();
     return json{{"satellites", n}, {"pdop", std::isfinite(Sky::pdop(n)) ? json(Sky::pdop(n)) : json()}};
   }
 
-  /// Caller holds mu. The change takes effect at the scenario time now.
+  static int system_index(const std::string& sys) {
+    for (int i = 0; i < 4; ++i)
+      if (sys == kSystemNames[i]) return i;
+    return -1;
+  }
+
+  /// Caller holds mu.
+  void apply_signal_locked(const TimedSignal& t) {
+    if (!t.system.empty()) {
+      if (t.system == "ALL") {
+        sky.system_on.fill(t.on);
+        if (t.on) sky.satellites_off.clear();
+      } else {
+        sky.system_on[static_cast<std::size_t>(system_index(t.system))] = t.on;
+      }
+    } else if (t.on) {
+      sky.satellites_off.erase(t.satellite);
+    } else {
+      sky.satellites_off.insert(t.satellite);
+    }
+  }
+
+  /// The producer, about to produce an item at scenario time `t`: the timed
+  /// signal changes due by then take effect at their own times.
+  void apply_timed_signals(core::GpsTimeNs t) {
+    if (t < next_timed_signal.load()) return;
+    std::lock_guard lk(mu);
+    while (!timed_signals.empty() && timed_signals.front().at <= t) {
+      apply_signal_locked(timed_signals.front());
+      sky_changes.emplace_back(timed_signals.front().at, sky);
+      timed_signals.pop_front();
+    }
+    next_timed_signal = timed_signals.empty() ? std::numeric_limits<core::GpsTimeNs>::max() : timed_signals.front().at;
+  }
+
+  /// Caller holds mu. The change takes effect at the scenario time now: just
+  /// after what has been produced.
   void note_sky_change_locked() {
-    const core::GpsTimeNs t = (state == SimState::Running && run) ? std::clamp(run_time_locked(), run->start, run->end) : kNever;
+    const core::GpsTimeNs t = (state == SimState::Running && run) ? std::min(sim_time + 1, run->end) : kNever;
     if (t == kNever) {
       sky_changes.clear();
       sky_changes.emplace_back(std::numeric_limits<std::int64_t>::min(), sky);
@@ -756,8 +822,9 @@ struct GsimEmulator::Impl {
     {
       std::lock_guard lk(mu);
       if (state != SimState::Running && state != SimState::Armed && state != SimState::Arming && state != SimState::Paused) return;
-      if (run && state == SimState::Running) sim_time = std::clamp(run_time_locked(), run->start, run->end);
       run.reset();
+      timed_signals.clear();
+      next_timed_signal = std::numeric_limits<core::GpsTimeNs>::max();
       last_error = why == "stopped by STOP" ? std::string() : why;
     }
     set_state(SimState::Ended);
@@ -765,9 +832,10 @@ struct GsimEmulator::Impl {
 
   core::GpsTimeNs run_time_locked() const { return run->start + (clock->now() - run->clock_origin); }
 
+  /// Scenario time now: while running, as far as the scenario has been
+  /// produced (the clock's time, unless the clients hold the producer back).
   core::GpsTimeNs current_time() const {
     std::lock_guard lk(mu);
-    if (state == SimState::Running && run) return std::clamp(run_time_locked(), run->start, run->end);
     return sim_time;
   }
 
@@ -775,7 +843,7 @@ struct GsimEmulator::Impl {
     std::lock_guard lk(mu);
     SimStatus s;
     s.state = state;
-    s.sim_time = (state == SimState::Running && run) ? std::clamp(run_time_locked(), run->start, run->end) : sim_time;
+    s.sim_time = sim_time;
     if (scenario) {
       s.scenario_start = scenario->start;
       s.scenario_duration_s = core::scenario_duration_s(*scenario);
@@ -1056,7 +1124,12 @@ struct GsimEmulator::Impl {
         release_serial(r, kNever);
         return true;
       }
-      if (tmin > T) break;
+      if (tmin > T) {
+        r.produced = T;
+        break;
+      }
+      apply_timed_signals(tmin);
+      r.produced = tmin;
       if (tt == tmin) {
         emit_truth(r);
         r.have_truth = r.truth_gen.next(r.truth);
@@ -1103,14 +1176,14 @@ struct GsimEmulator::Impl {
           }
           if (!finished) {
             std::lock_guard slk(mu);
-            sim_time = std::min(T, r->end);
+            sim_time = std::clamp(r->produced, r->start, r->end);
           }
         }
         if (finished) {
           {
             std::lock_guard plk(produce_mu);
             std::lock_guard slk(mu);
-            if (run) sim_time = failure.empty() ? run->end : std::clamp(run_time_locked(), run->start, run->end);
+            if (run && failure.empty()) sim_time = run->end;
             run.reset();
             last_error = failure;
           }
@@ -1119,6 +1192,7 @@ struct GsimEmulator::Impl {
           break;
         }
         kick();
+        wait_for_readers();
         // Sleep until the next item is due, but at least a quantum of real time
         // (1 ms): items go out in batches, so that a fast clock costs one
         // hand-over to the io thread per batch rather than one per item.
@@ -1133,6 +1207,25 @@ struct GsimEmulator::Impl {
         }
       }
       lk.lock();
+    }
+  }
+
+  /// What waits to be sent: the outbox, the sessions' queues and the terminal's.
+  std::size_t backlog_bytes() {
+    std::size_t n = queued_total.load();
+    {
+      std::lock_guard lk(out_mu);
+      n += out_text.size() + out_imu.size();
+    }
+    if (feed.backlog_bytes) n += feed.backlog_bytes();
+    return n;
+  }
+  void wait_for_readers() {
+    const auto since = std::chrono::steady_clock::now();
+    while (!interrupt.load() && backlog_bytes() > kBackpressureBytes &&
+           std::chrono::steady_clock::now() - since < kBackpressureWait) {
+      std::unique_lock wl(mu);
+      if (cv.wait_for(wl, std::chrono::milliseconds(1), [&] { return quit || end_early.load(); })) return;
     }
   }
 

@@ -348,6 +348,8 @@ struct OutputSettings {
 struct VirtualTerminal::Impl {
   struct Session;
   struct SdkSession;
+  /// Bytes queued in the stream sessions (first: it outlives them).
+  std::atomic<std::size_t> queued_total{0};
 
   explicit Impl(VirtualTerminalConfig c)
       : cfg(checked(std::move(c))),
@@ -409,7 +411,7 @@ struct VirtualTerminal::Impl {
   // only to notice that it went away.
   // A client of the output stream: what it sends is ignored.
   struct Session : detail::StreamSession<Session> {
-    Session(Impl& o, tcp::socket s) : StreamSession(std::move(s), kMaxClientBacklogBytes), owner(o) {}
+    Session(Impl& o, tcp::socket s) : StreamSession(std::move(s), kMaxClientBacklogBytes, &o.queued_total), owner(o) {}
     Impl& owner;
     void on_bytes(const char*, std::size_t) {}
     void enqueue(const std::shared_ptr<const std::string>& buf) { send(buf); }
@@ -555,7 +557,7 @@ struct VirtualTerminal::Impl {
 
   /// An increment of the selected IMU: into the navigator, split at output
   /// epochs, with the output sent at each.
-  void feed_nav(core::ImuIncrement inc) {
+  void feed_nav(core::ImuIncrement inc, TerminalImuSource from) {
     if (!(inc.dt_s > 0.0 && inc.dt_s < 1e3) || !inc.dtheta_rad.allFinite() || !inc.dv_mps.allFinite()) {
       navigator.add_imu(inc);  // counted as refused there
       return;
@@ -580,20 +582,24 @@ struct VirtualTerminal::Impl {
       const core::GpsTimeNs epoch = nav_next_out;
       if (inc.t == epoch) {
         navigator.add_imu(inc);
-        nav_output_epoch(epoch);
+        nav_output_epoch(epoch, from);
         return;
       }
       auto [before, after] = split_increment(inc, epoch);
       navigator.add_imu(before);
-      nav_output_epoch(epoch);
+      nav_output_epoch(epoch, from);
       inc = after;
     }
     navigator.add_imu(inc);
   }
 
-  void nav_output_epoch(core::GpsTimeNs epoch) {
+  /// `from`: the IMU whose increment ends at `epoch`. A pending change of
+  /// source takes effect here; the epoch of the IMU just switched away from is
+  /// not output (it would carry that IMU's clock into the new source's record).
+  void nav_output_epoch(core::GpsTimeNs epoch, TerminalImuSource from) {
     apply_pending();
     nav_next_out = next_multiple_after(epoch, active.period_ns);
+    if (active.source != from) return;
     if (active.format == TerminalOutputFormat::Gtimu || epoch % active.period_ns != 0) return;
     if (navigator.time() != epoch) return;  // the increment ending here was refused
     const TerminalNavOutput o = navigator.output();
@@ -672,7 +678,7 @@ struct VirtualTerminal::Impl {
     const bool full = accum_start == epoch - imu_period_ns;
     // The sensor keeps sensing while silent, so the noise sequence depends on time only.
     const core::ImuIncrement inc = synth.sample(epoch, static_cast<double>(covered_ns) * 1e-9, sum_omega_dt, sum_f_dt);
-    if (active.source == TerminalImuSource::Internal) feed_nav(inc);
+    if (active.source == TerminalImuSource::Internal) feed_nav(inc, TerminalImuSource::Internal);
     if (epoch % active.period_ns != 0) return;  // not an output epoch
     const bool was_gtimu = active.format == TerminalOutputFormat::Gtimu;
     const std::int64_t sampled_period = imu_period_ns;
@@ -819,7 +825,7 @@ core::AxisUp VirtualTerminal::mounting() const {
 
 void VirtualTerminal::on_external_imu(const core::ImuIncrement& inc) {
   std::lock_guard lk(impl_->mu);
-  if (impl_->active.source == TerminalImuSource::External) impl_->feed_nav(inc);
+  if (impl_->active.source == TerminalImuSource::External) impl_->feed_nav(inc, TerminalImuSource::External);
 }
 
 void VirtualTerminal::on_gnss(const GnssObservation& obs) {
@@ -831,6 +837,11 @@ SimulatorFeed VirtualTerminal::feed() {
   SimulatorFeed f;
   f.imu = [this](const core::ImuIncrement& inc) { on_external_imu(inc); };
   f.gnss = [this](const GnssObservation& obs) { on_gnss(obs); };
+  f.backlog_bytes = [this] {
+    std::size_t n = impl_->queued_total.load();
+    std::lock_guard lk(impl_->out_mu);
+    return n + impl_->outbox.size();
+  };
   return f;
 }
 

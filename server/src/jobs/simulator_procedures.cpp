@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "navcal/core/units.hpp"
@@ -21,9 +22,6 @@ GpsTimeNs ns_from_s(double s) { return static_cast<GpsTimeNs>(std::llround(s * 1
 /// check, never a duration; longer than on the table, as the terminal may
 /// pause its output while it restarts its filter.
 constexpr auto kSilence = std::chrono::seconds(10);
-/// How long after the joint simulation the cut may wait for an aided solution
-/// [s of scenario time]; the scenario runs this much longer than the holds.
-constexpr double kCutGrace_s = 60;
 
 struct SimRun {
   Item item = Item::Velocity;
@@ -31,7 +29,7 @@ struct SimRun {
   double wait_s = 0;           ///< recording window opens this long after the start
   double record_s = 0;         ///< and lasts this long
   double output_rate_hz = 10;
-  std::optional<double> cut_after_s;  ///< outage: cut every signal this long after the start (once aided)
+  std::optional<double> cut_after_s;  ///< outage: cut every signal this long after the start (the terminal aided then)
   double scenario_s = 0;
 };
 
@@ -55,27 +53,62 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
   progress(0.0, what + ": reading the terminal's clock");
   auto& control = ctx.devices.control();
   auto& term = ctx.terminal();
-  // The terminal's clock, from its own IMU's output (on the simulator's IMU it
-  // outputs nothing until the scenario runs): the scenario starts on a whole
-  // second a little ahead of it, so the record's time tags only go forward.
+  // The terminal's clock, and its pace against the wall clock, from its own
+  // IMU's output over a fifth of a second (on the simulator's IMU it outputs
+  // nothing until the scenario runs). Hardware runs at 1×, a virtual station
+  // at N× real time.
   control.select_imu(drivers::ImuSource::Internal);
   control.set_output(drivers::OutputFormat::Gtimu, ctx.station.terminal_imu_rate_hz);
   term.discard_pending();
-  std::optional<core::ImuSample> tick;
+  std::optional<core::ImuSample> first, last;
+  Clock::time_point first_wall{}, last_wall{};
   const auto asked = Clock::now();
-  while (!tick) {
+  while (!first || Clock::now() - first_wall < std::chrono::milliseconds(200)) {
     ctx.check_continue();
-    tick = term.next_imu(std::chrono::milliseconds(200));
-    if (!tick && Clock::now() - asked > kSilence)
+    const auto s = term.next_imu(std::chrono::milliseconds(50));
+    const auto now = Clock::now();
+    if (s) {
+      if (!first) {
+        first = s;
+        first_wall = now;
+      }
+      last = s;
+      last_wall = now;
+    } else if (!first && now - asked > kSilence) {
       throw drivers::DeviceError(term.name(), "no $GTIMU sample within 10 s of selecting the terminal's own IMU");
+    }
   }
-  const GpsTimeNs start = (tick->device_time_ns / core::kNsPerSecond + 3) * core::kNsPerSecond;
+  const double wall_s = std::chrono::duration<double>(last_wall - first_wall).count();
+  const double pace = wall_s > 0.05 ? std::max(1.0, core::seconds_between(first->device_time_ns, last->device_time_ns) / wall_s) : 1.0;
   // §7.2.5.1 c, d: the terminal navigates with the simulator's IMU and outputs its solution.
   progress(0.0, what + ": switching the terminal to the simulator's IMU");
   control.select_imu(drivers::ImuSource::External);
   control.set_output(drivers::OutputFormat::Gpfpd, r.output_rate_hz);
   control.reset_navigation();  // each run is independent of the last
+  // A terminal applies a change at its next output epoch: what it sent until
+  // it reports the new settings belongs to none of this run.
+  for (const auto asked_switch = Clock::now();;) {
+    ctx.check_continue();
+    const auto st = control.status();
+    if (st.imu == drivers::ImuSource::External && st.format == drivers::OutputFormat::Gpfpd) break;
+    if (Clock::now() - asked_switch > kSilence)
+      throw drivers::DeviceError(control.name(), "the terminal did not take the simulator's IMU and $GPFPD output within 10 s");
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   term.discard_pending();
+  // The scenario starts on a whole second ahead of the terminal's clock by
+  // more than the set-up still to come takes (load, configure, arm, run: 3 s
+  // of device time, or 0.3 s of wall time at the station's pace, whichever is
+  // longer). A start the terminal's clock had passed would have it refuse the
+  // scenario's first increments as stale, the rest at the start among them.
+  // It follows whatever earlier runs of the job recorded, so the record's
+  // time tags only go forward.
+  const GpsTimeNs terminal_now =
+      last->device_time_ns + ns_from_s(std::chrono::duration<double>(Clock::now() - last_wall).count() * pace);
+  GpsTimeNs earliest = terminal_now + ns_from_s(std::max(3.0, 0.3 * pace));
+  for (const char* stream : {"terminal.nav", "simulator.truth", "simulator.gnss"})
+    earliest = std::max(earliest, ctx.store.latest_time_ns(ctx.job_id, stream) + core::kNsPerSecond);
+  const GpsTimeNs start = (earliest / core::kNsPerSecond + 1) * core::kNsPerSecond;
 
   NavRecorder nav(ctx.store, ctx.job_id, "terminal.nav");
   NavRecorder truth(ctx.store, ctx.job_id, "simulator.truth");
@@ -101,11 +134,18 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
   const GpsTimeNs t_end = start + ns_from_s(r.scenario_s);
   const GpsTimeNs t_window = start + ns_from_s(r.wait_s);
   GpsTimeNs last_truth = start, last_nav = start;
-  core::NavSolution last_solution = core::NavSolution::None;
   auto nav_wall = Clock::now(), truth_wall = Clock::now();
+  // §7.2.8: every GNSS signal is cut at cut_after_s of joint simulation, timed
+  // on the simulator's own scenario time (exact at any speed, whatever the
+  // lag between it and the terminal's output reaching us); the terminal must
+  // have been aided just before it.
   std::optional<GpsTimeNs> cut_ns;
-  GpsTimeNs sim_now = start;
-  auto sim_polled = Clock::now() - std::chrono::seconds(1);
+  bool cut_seen = false;
+  core::NavSolution solution_before_cut = core::NavSolution::None;
+  if (r.cut_after_s) {
+    cut_ns = start + ns_from_s(*r.cut_after_s);
+    sim.set_signal("ALL", false, *cut_ns);
+  }
   for (;;) {
     ctx.check_continue();
     // Bounded per pass: at high virtual speed the simulator refills its queue
@@ -130,24 +170,12 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
       if (!n) break;
       nav.add(*n);
       last_nav = n->t;
-      last_solution = n->solution;
+      if (cut_ns && n->t < *cut_ns) solution_before_cut = n->solution;
       nav_wall = Clock::now();
     }
-    if (r.cut_after_s && !cut_ns) {
-      // The cut goes by the simulator's own clock (its truth output may lag it).
-      if (Clock::now() - sim_polled >= std::chrono::milliseconds(2)) {
-        sim_now = sim.time();
-        sim_polled = Clock::now();
-      }
-      if (sim_now >= start + ns_from_s(*r.cut_after_s) && aided(last_solution)) {
-        sim.set_signal("ALL", false);  // §7.2.8: every GNSS signal cut
-        cut_ns = sim.time();
-        progress(std::clamp(core::seconds_between(start, last_truth) / r.scenario_s, 0.0, 1.0), what + ": GNSS cut");
-      } else if (sim_now >= start + ns_from_s(*r.cut_after_s + kCutGrace_s)) {
-        throw drivers::DeviceError(term.name(), "no aided solution in the " + json(kCutGrace_s).dump() + " s after " +
-                                                    json(*r.cut_after_s).dump() +
-                                                    " s of joint simulation: the GNSS cut of §7.2.8 needs one");
-      }
+    if (cut_ns && !cut_seen && last_truth >= *cut_ns) {
+      cut_seen = true;
+      progress(std::clamp(core::seconds_between(start, last_truth) / r.scenario_s, 0.0, 1.0), what + ": GNSS cut");
     }
     const double f = std::clamp(core::seconds_between(start, last_truth) / r.scenario_s, 0.0, 1.0);
     progress(f, what + (last_truth < t_window ? ": waiting for the recording window" : ": recording"));
@@ -160,6 +188,10 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
       throw drivers::DeviceError(term.name(), "no navigation solution for 10 s (the last at " +
                                                   json(core::seconds_between(start, last_nav)).dump() + " s into the scenario)");
   }
+  if (cut_ns && !aided(solution_before_cut))
+    throw drivers::DeviceError(term.name(), "no aided solution before the GNSS cut at " + json(*r.cut_after_s).dump() +
+                                                " s of joint simulation (the last one before it: " +
+                                                std::string(core::to_string(solution_before_cut)) + "); §7.2.8 cuts an aided terminal");
   sim.stop();
   // Fixes come on the truth's connection in time order: those up to the end are in.
   while (auto g = sim.next_gnss(std::chrono::milliseconds(0))) fixes.add(*g);
@@ -168,6 +200,7 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
   fixes.flush();
   json params = {{"run", r.run},
                  {"start_ns", start},
+                 {"device_s_per_wall_s", pace},
                  {"scenario_s", r.scenario_s},
                  {"output_rate_hz", r.output_rate_hz},
                  {"grade", req.simulator.grade},
@@ -236,7 +269,7 @@ double planned_simulator_s(Item item, const JobRequest& req) {
     case Item::Position: return runs(req.position);
     case Item::Attitude: return attitude_shares_position_runs(req) ? 0.0 : runs(req.attitude);
     case Item::OutageHold:
-      return req.outage_hold.aided_s + kCutGrace_s + *std::max_element(req.outage_hold.after_s.begin(), req.outage_hold.after_s.end()) + 5.0;
+      return req.outage_hold.aided_s + *std::max_element(req.outage_hold.after_s.begin(), req.outage_hold.after_s.end()) + 5.0;
     default: return 0.0;
   }
 }
@@ -264,7 +297,7 @@ void run_outage_hold(ProcedureContext& ctx, const JobRequest& req, const core::I
   r.record_s = longest + 1.0;
   r.output_rate_hz = p.output_rate_hz;
   r.cut_after_s = p.aided_s;
-  r.scenario_s = p.aided_s + kCutGrace_s + longest + 5.0;
+  r.scenario_s = p.aided_s + longest + 5.0;
   simulator_run_phase(ctx, req, imu, r, progress);
 }
 

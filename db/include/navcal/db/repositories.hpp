@@ -163,6 +163,9 @@ class SampleStore {
   };
   /// The latest device time tag of any sample of any job (0 for an empty store).
   core::GpsTimeNs latest_time_ns() const;
+  /// The latest time tag of one stream of a job (0 when it has none): what a
+  /// new recording on it must follow.
+  core::GpsTimeNs latest_time_ns(std::int64_t job_id, const std::string& stream) const;
   /// Every stream the job has recorded, by name.
   std::vector<StreamSummary> streams(std::int64_t job_id) const;
 

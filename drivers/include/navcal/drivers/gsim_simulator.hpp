@@ -48,7 +48,7 @@ class GsimSimulator final : public NavSimulator {
   void arm() override;
   void run() override;
   void stop() noexcept override;
-  void set_signal(const std::string& target, bool on) override;
+  void set_signal(const std::string& target, bool on, std::optional<core::GpsTimeNs> at = std::nullopt) override;
   void set_power(double offset_db) override;
   core::GpsTimeNs time() override;
   std::optional<core::NavEpoch> next_truth(std::chrono::milliseconds timeout) override;

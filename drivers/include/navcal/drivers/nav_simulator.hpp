@@ -149,7 +149,10 @@ class NavSimulator {
 
   /// `target`: "ALL", a system ("GPS", "BDS", "GLONASS", "GALILEO") or a
   /// satellite ("G05", "C12", "R03", "E20"). Switching off is the outage.
-  virtual void set_signal(const std::string& target, bool on) = 0;
+  /// `at`: at that scenario time instead of now (a timed change; the scenario
+  /// must be armed or running and not yet past it), exact whatever the lag
+  /// between the simulator and its readers.
+  virtual void set_signal(const std::string& target, bool on, std::optional<core::GpsTimeNs> at = std::nullopt) = 0;
   /// RF power offset from the nominal level [dB].
   virtual void set_power(double offset_db) = 0;
   /// Scenario time now.

@@ -30,7 +30,9 @@
 //   ARM                     ready → arming → armed
 //   RUN                     armed → running; scenario time then runs with the clock
 //   STOP                    running|armed|arming|paused → ended; accepted (no change) otherwise
-//   SIGNAL {"system": "ALL"|"GPS"|"BDS"|"GLONASS"|"GALILEO" | "satellite": "G05", "on": bool}
+//   SIGNAL {"system": "ALL"|"GPS"|"BDS"|"GLONASS"|"GALILEO" | "satellite": "G05", "on": bool, "at_ns"?: int}
+//                           now, or (at_ns, armed or running) timed for a scenario time not yet produced:
+//                           → data {"at_ns", "timed": changes pending}; it takes effect exactly there
 //   POWER {"offset_db"}     −40…+60 dB about the nominal −130 dBm (§6.3.2: −170…−70 dBm)
 //   GET_TIME                → data {"t_ns", "gps_week", "gps_tow_s"}
 //   SUBSCRIBE {"truth"?: bool, "pps"?: bool, "gnss"?: bool}   per connection; state events go to everyone
@@ -61,6 +63,12 @@
 // are counted at their longest for |ω| < 1000 °/s and |f| < 100 g).
 // Threads: an io thread serves both ports; a producer thread advances the
 // scenario (the feed and truth handlers run on it).
+// Back-pressure: while more than 1 MiB waits to be sent (to the clients, and
+// by the terminal the feed serves), the producer waits for the readers, up to
+// 5 s at a time (a client that stops reading is dropped at its 64 MiB backlog
+// cap). Scenario time (GET_TIME, STATUS, when a SIGNAL or POWER change takes
+// effect) is the time produced so far: the clock's, unless readers hold the
+// producer back, so a client's view and the simulator's agree at any speed.
 #include <cstdint>
 #include <functional>
 #include <memory>

@@ -5,6 +5,7 @@
 // receiver would make from the simulated RF (DGNSS- or RTK-grade; nothing
 // while the signal is off). Handlers are called from the simulator's thread,
 // in time order, IMU increments and fixes interleaved by time tag.
+#include <cstddef>
 #include <functional>
 
 #include "navcal/core/gnss_ins_filter.hpp"
@@ -24,6 +25,10 @@ struct SimulatorFeed {
   std::function<void(const core::ImuIncrement&)> imu;
   /// Each GNSS fix, at its time tag.
   std::function<void(const GnssObservation&)> gnss;
+  /// What the terminal still has to send its clients [bytes]: the simulator
+  /// waits while it is large, so that a slow reader of the terminal's output
+  /// is not outrun (and dropped) at a high virtual speed. Any thread.
+  std::function<std::size_t()> backlog_bytes;
 };
 
 }  // namespace navcal::drivers::emulators
