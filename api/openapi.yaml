@@ -1578,7 +1578,7 @@ components:
               description: §7.2.6 with runs of its own (refused when position is on the simulator in the job too; its runs serve both), or on the road with `method` road. Defaults as position.
             outage_hold:
               type: object
-              description: §7.2.8. Joint simulation for aided_s, then every signal cut once the terminal reports an aided solution.
+              description: §7.2.8. Joint simulation for aided_s, then every signal cut exactly there (a SIGNAL timed on the simulator's scenario time); the terminal's last solution before the cut must be aided, or the run fails saying so.
               additionalProperties: false
               properties:
                 aided_s: {type: number, minimum: 30, maximum: 7200, default: 900}
