@@ -339,17 +339,22 @@ struct GsimSimulator::Impl {
   void on_event(const std::string& kind, const json& j, Batch& b) {
     const auto t_it = j.find("t_ns");
     const bool has_t = t_it != j.end() && t_it->is_number_integer();
-    if (kind == "truth") {
+    // truth and gnss events share the time tag, position and velocity fields.
+    const auto position_velocity = [&] {
       core::NavEpoch e;
-      if (!has_t) {
-        ++b.garbage;
-        return;
-      }
       e.t = t_it->get<core::GpsTimeNs>();
       e.lat_rad = number_or_nan(j, "lat_rad");
       e.lon_rad = number_or_nan(j, "lon_rad");
       e.height_m = number_or_nan(j, "height_m");
       e.v_enu_mps = Eigen::Vector3d(number_or_nan(j, "ve_mps"), number_or_nan(j, "vn_mps"), number_or_nan(j, "vu_mps"));
+      return e;
+    };
+    if (kind == "truth") {
+      if (!has_t) {
+        ++b.garbage;
+        return;
+      }
+      core::NavEpoch e = position_velocity();
       e.heading_rad = number_or_nan(j, "heading_rad");
       e.pitch_rad = number_or_nan(j, "pitch_rad");
       e.roll_rad = number_or_nan(j, "roll_rad");
@@ -363,12 +368,7 @@ struct GsimSimulator::Impl {
         ++b.garbage;
         return;
       }
-      core::NavEpoch e;
-      e.t = t_it->get<core::GpsTimeNs>();
-      e.lat_rad = number_or_nan(j, "lat_rad");
-      e.lon_rad = number_or_nan(j, "lon_rad");
-      e.height_m = number_or_nan(j, "height_m");
-      e.v_enu_mps = Eigen::Vector3d(number_or_nan(j, "ve_mps"), number_or_nan(j, "vn_mps"), number_or_nan(j, "vu_mps"));
+      core::NavEpoch e = position_velocity();
       e.pdop = number_or_nan(j, "pdop");
       const auto sats = j.find("satellites");
       if (sats != j.end() && sats->is_number_integer()) e.satellites = static_cast<int>(std::clamp<std::int64_t>(sats->get<std::int64_t>(), -1, 1000));

@@ -44,11 +44,13 @@ const char* kLongScenario = R"({
   "segments": [{"type": "accelerate", "duration_s": 3600.0, "change": 0.0}]})";
 
 struct Bench {
-  explicit Bench(double speed = 500.0) {
+  /// `feed`: what the in-process terminal would be handed (set before the start).
+  explicit Bench(double speed = 500.0, SimulatorFeed feed = {}) {
     clock = std::make_shared<VirtualClock>(speed, 0);
     GsimEmulatorConfig c;
     c.imu_port = -1;
     emu = std::make_unique<GsimEmulator>(c, clock);
+    emu->set_feed(std::move(feed));
     emu->start();
   }
   GsimSimulatorConfig driver_config(std::chrono::milliseconds timeout = std::chrono::milliseconds(10000)) const {
@@ -355,10 +357,6 @@ TEST(GsimSimulator, AScenarioEndedEarlyFailsTheStepNamingTheSimulatorAndKeepsThe
 // their solution, satellites and PDOP, at the GNSS rate, and none while the
 // signal is off.
 TEST(GsimSimulator, ReceiverFixesArriveAsTheFeedHandedThemAndStopDuringAnOutage) {
-  auto clock = std::make_shared<VirtualClock>(100.0, 0);  // 1.5 s of wall time: room to cut and restore on time
-  GsimEmulatorConfig c;
-  c.imu_port = -1;
-  GsimEmulator emu(c, clock);
   std::mutex mu;
   std::vector<GnssObservation> fed;
   SimulatorFeed feed;
@@ -366,12 +364,8 @@ TEST(GsimSimulator, ReceiverFixesArriveAsTheFeedHandedThemAndStopDuringAnOutage)
     std::lock_guard lk(mu);
     fed.push_back(o);
   };
-  emu.set_feed(feed);
-  emu.start();
-  GsimSimulatorConfig d;
-  d.port = emu.port();
-  d.request_timeout = std::chrono::milliseconds(10000);
-  GsimSimulator s(d);
+  Bench b(100.0, feed);  // 1.5 s of wall time: room to cut and restore on time
+  GsimSimulator s(b.driver_config());
   s.connect();
   s.load(kScenario);
   SimGnssConfig g;
@@ -438,15 +432,8 @@ TEST(GsimSimulator, ReceiverFixesArriveAsTheFeedHandedThemAndStopDuringAnOutage)
 // reader lags: the last fix is the one before it, and a time already
 // produced, or a timed change with no scenario armed, is refused by name.
 TEST(GsimSimulator, ATimedCutTakesEffectExactlyAtItsScenarioTime) {
-  auto clock = std::make_shared<VirtualClock>(2000.0, 0);
-  GsimEmulatorConfig c;
-  c.imu_port = -1;
-  GsimEmulator emu(c, clock);
-  emu.start();
-  GsimSimulatorConfig d;
-  d.port = emu.port();
-  d.request_timeout = std::chrono::milliseconds(10000);
-  GsimSimulator s(d);
+  Bench b(2000.0);
+  GsimSimulator s(b.driver_config());
   s.connect();
   EXPECT_NE(device_error_of([&] { s.set_signal("ALL", false, 1); }).find("needs state armed or running"), std::string::npos);
   s.load(kScenario);
