@@ -302,7 +302,7 @@ struct GsimEmulator::Impl {
   bool quit = false;
   GsimEmulatorCounters count;
 
-  std::mutex produce_mu;  ///< held by the producer over a batch, and by state changes that end a run
+  std::mutex produce_mu;  ///< held by the producer over a batch, and by changes that take effect now (hold_producer)
 
   std::atomic<bool> stall{false}, corrupt{false}, end_early{false};
   /// A state change wants produce_mu: the producer stops waiting for the io
@@ -515,6 +515,7 @@ struct GsimEmulator::Impl {
       a.allow({"offset_db"});
       if (!a.has("offset_db")) throw BadRequest("POWER: offset_db is missing");
       const double db = a.number_in("offset_db", kPowerMin_dB, kPowerMax_dB, "dB (−170…−70 dBm about the nominal −130 dBm)");
+      const auto plk = hold_producer();
       std::lock_guard lk(mu);
       sky.power_offset_db = db;
       note_sky_change_locked();
@@ -724,6 +725,7 @@ struct GsimEmulator::Impl {
       if (!p) throw BadRequest("SIGNAL: satellite '" + sat + "' is not a satellite id (G01…G32, C01…C63, R01…R24, E01…E36)");
       t.satellite = sat_id(p->first, p->second);
     }
+    const auto plk = hold_producer();
     std::lock_guard lk(mu);
     if (a.has("at_ns")) {
       // Timed: at a scenario time of the armed or running scenario, not yet produced.
@@ -813,12 +815,21 @@ struct GsimEmulator::Impl {
     deliver(kState, std::move(line));
   }
 
-  /// STOP, EndEarly, the end of the scenario: an armed or running scenario ends.
-  void stop_scenario(const std::string& why) {
+  /// Holds the producer between two items (io thread). The producer updates
+  /// sim_time only when its batch ends, so a change that takes effect "now"
+  /// (a SIGNAL, POWER, STOP) must wait for that: otherwise items of the batch
+  /// in progress, already past sim_time, would be produced under the old sky.
+  std::unique_lock<std::mutex> hold_producer() {
     interrupt = true;
     out_cv.notify_all();
-    std::lock_guard plk(produce_mu);
+    std::unique_lock plk(produce_mu);
     interrupt = false;
+    return plk;
+  }
+
+  /// STOP, EndEarly, the end of the scenario: an armed or running scenario ends.
+  void stop_scenario(const std::string& why) {
+    const auto plk = hold_producer();
     {
       std::lock_guard lk(mu);
       if (state != SimState::Running && state != SimState::Armed && state != SimState::Arming && state != SimState::Paused) return;
