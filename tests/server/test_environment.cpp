@@ -16,7 +16,7 @@
 #include "navcal/drivers/device_error.hpp"
 #include "navcal/drivers/emulators/environment_emulator.hpp"
 #include "navcal/drivers/modbus_environment_sensor.hpp"
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 
 using namespace navcal;
 using nlohmann::json;
@@ -169,7 +169,7 @@ TEST(Environment, AStationWithoutASensorTakesEnteredReadings) {
   try {
     b.service->enter_environment(id, 20, 50, "alice");
     ADD_FAILURE() << "a finished job took a reading";
-  } catch (const server::ApiError& e) {
-    EXPECT_EQ(e.status(), 409);
+  } catch (const server::jobs::Refusal& e) {
+    EXPECT_EQ(e.kind(), server::jobs::RefusalKind::Conflict);
   }
 }

@@ -1,9 +1,9 @@
 #include <gtest/gtest.h>
 
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 #include "navcal/server/jobs/job_request.hpp"
 
-using navcal::server::ApiError;
+using navcal::server::jobs::Refusal;
 using namespace navcal::server::jobs;
 using nlohmann::json;
 
@@ -12,8 +12,8 @@ namespace {
 std::string refused_field(const json& body) {
   try {
     parse_job_request(body, {});
-  } catch (const ApiError& e) {
-    EXPECT_EQ(e.status(), 400);
+  } catch (const Refusal& e) {
+    EXPECT_EQ(e.kind(), RefusalKind::Invalid);
     return e.field();
   }
   ADD_FAILURE() << "accepted: " << body.dump();
@@ -70,7 +70,7 @@ TEST(JobRequest, RateLimitFromStation) {
   try {
     parse_job_request(body, {100});
     FAIL();
-  } catch (const ApiError& e) {
+  } catch (const Refusal& e) {
     EXPECT_EQ(e.field(), "/params/scale_factor/rates_dps/1");
     EXPECT_NE(std::string(e.what()).find("100"), std::string::npos) << e.what();
   }

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <optional>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -15,7 +16,7 @@
 
 #include "navcal/app/stations.hpp"
 #include "navcal/db/repositories.hpp"
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 
 using namespace navcal;
 using nlohmann::json;
@@ -35,13 +36,14 @@ json wait_open_prompt(jobtest::JobBench& b, std::int64_t id, std::chrono::second
   return nullptr;
 }
 
-int status_of(const std::function<void()>& f) {
+/// The kind of the engine's refusal; nullopt when it accepted.
+std::optional<server::jobs::RefusalKind> status_of(const std::function<void()>& f) {
   try {
     f();
-  } catch (const server::ApiError& e) {
-    return e.status();
+  } catch (const server::jobs::Refusal& e) {
+    return e.kind();
   }
-  return 200;
+  return std::nullopt;
 }
 
 }  // namespace
@@ -65,13 +67,13 @@ TEST(OperatorPrompts, AppearanceWaitsForEveryAnswerAndResultsComeFromTheRecord) 
     EXPECT_EQ(p["choices"], json::parse(R"(["pass","fail"])"));
     const std::string pid = p["id"];
     asked.push_back(pid);
-    EXPECT_EQ(status_of([&] { b.service->answer_prompt(id, pid, "maybe", "", "olga"); }), 400) << "not a choice";
-    EXPECT_EQ(status_of([&] { b.service->answer_prompt(id, "appearance.nothing", "pass", "", "olga"); }), 404);
+    EXPECT_EQ(status_of([&] { b.service->answer_prompt(id, pid, "maybe", "", "olga"); }), server::jobs::RefusalKind::Invalid) << "not a choice";
+    EXPECT_EQ(status_of([&] { b.service->answer_prompt(id, "appearance.nothing", "pass", "", "olga"); }), server::jobs::RefusalKind::NotFound);
     const bool fail = pid == "appearance.case";
     const json a = b.service->answer_prompt(id, pid, fail ? "fail" : "pass", fail ? "dent on the left side" : "", "olga");
     EXPECT_TRUE(a["answered"].get<bool>());
     EXPECT_EQ(a["answered_by"], "olga");
-    EXPECT_EQ(status_of([&] { b.service->answer_prompt(id, pid, "pass", "", "mallory"); }), 409) << "an answer is final";
+    EXPECT_EQ(status_of([&] { b.service->answer_prompt(id, pid, "pass", "", "mallory"); }), server::jobs::RefusalKind::Conflict) << "an answer is final";
   }
   const json done = b.wait_finished(id, std::chrono::seconds(60));
   ASSERT_EQ(done["state"], "done") << done.dump(2);

@@ -6,11 +6,12 @@
 #include "job_bench.hpp"
 
 #include <chrono>
+#include <optional>
 #include <string>
 #include <thread>
 #include <tuple>
 
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 #include "navcal/server/jobs/registers.hpp"
 
 using namespace navcal;
@@ -18,13 +19,14 @@ using nlohmann::json;
 
 namespace {
 
-std::tuple<int, std::string> refusal(const std::function<void()>& f) {
+/// The kind of the engine's refusal and the field it names; nullopt when it accepted.
+std::tuple<std::optional<server::jobs::RefusalKind>, std::string> refusal(const std::function<void()>& f) {
   try {
     f();
-  } catch (const server::ApiError& e) {
-    return {e.status(), e.field()};
+  } catch (const server::jobs::Refusal& e) {
+    return {e.kind(), e.field()};
   }
-  return {200, ""};
+  return {std::nullopt, ""};
 }
 
 }  // namespace
@@ -36,9 +38,9 @@ TEST(Registers, CreateListGetAndUpdateWithEveryRefusalNamed) {
   const json c2 = reg.create("customers", json::parse(R"({"name": "北斗导航公司", "address": "北京"})"), "olga");
   EXPECT_EQ(c1["name"], "Harbour Survey Ltd");
   EXPECT_EQ(c2["created_by"], "olga");
-  EXPECT_EQ(refusal([&] { reg.create("customers", json::parse(R"({"address": "x"})"), "olga"); }), std::make_tuple(400, std::string("/name")));
+  EXPECT_EQ(refusal([&] { reg.create("customers", json::parse(R"({"address": "x"})"), "olga"); }), std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/name")));
   EXPECT_EQ(refusal([&] { reg.create("customers", json::parse(R"({"name": "a", "address": "b", "vat": 1})"), "olga"); }),
-            std::make_tuple(400, std::string("/vat")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/vat")));
   // Newest first, a page of one with a cursor to the next.
   const json page = reg.list("customers", 1, "");
   ASSERT_EQ(page["customers"].size(), 1u);
@@ -52,29 +54,29 @@ TEST(Registers, CreateListGetAndUpdateWithEveryRefusalNamed) {
                                R"(, "maker": "Acme", "model": "NAV-9", "serial": "A123", "limits": {"position.deviation_m": 0.5}})";
   const json t = reg.create("terminals", json::parse(terminal), "olga");
   EXPECT_EQ(t["limits"]["position.deviation_m"], 0.5);
-  EXPECT_EQ(std::get<0>(refusal([&] { reg.create("terminals", json::parse(terminal), "olga"); })), 409) << "registered once";
+  EXPECT_EQ(std::get<0>(refusal([&] { reg.create("terminals", json::parse(terminal), "olga"); })), server::jobs::RefusalKind::Conflict) << "registered once";
   EXPECT_EQ(refusal([&] { reg.create("terminals", json::parse(R"({"customer": 999, "maker": "a", "model": "b", "serial": "c"})"), "olga"); }),
-            std::make_tuple(400, std::string("/customer")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/customer")));
   EXPECT_EQ(refusal([&] { reg.update("terminals", t["id"], json::parse(R"({"limits": {"warp.speed": 1}})"), "olga"); }),
-            std::make_tuple(400, std::string("/limits/warp.speed")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/limits/warp.speed")));
   EXPECT_EQ(refusal([&] { reg.update("terminals", t["id"], json::parse(R"({"limits": {"bias.bias_dph": -1}})"), "olga"); }),
-            std::make_tuple(400, std::string("/limits/bias.bias_dph")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/limits/bias.bias_dph")));
   EXPECT_EQ(refusal([&] { reg.update("terminals", t["id"], json::parse(R"({"serial": "B"})"), "olga"); }),
-            std::make_tuple(400, std::string("/serial"))) << "the identity of a terminal does not change";
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/serial"))) << "the identity of a terminal does not change";
 
   const auto standard = [&](const std::string& due, const std::string& station) {
     return json{{"name", "rate table"}, {"identity", "TT-3 no. 7"}, {"certificate", "NIM-2026-001"},
                 {"U", "5e-5 (k = 2)"}, {"due", due}, {"station", station}};
   };
   EXPECT_EQ(refusal([&] { reg.create("standards", standard("2026-02-30", "virtual-1"), "ada"); }),
-            std::make_tuple(400, std::string("/due")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/due")));
   EXPECT_EQ(refusal([&] { reg.create("standards", standard("2027/01/01", "virtual-1"), "ada"); }),
-            std::make_tuple(400, std::string("/due")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/due")));
   EXPECT_EQ(refusal([&] { reg.create("standards", standard("2099-12-31", "virtual-9"), "ada"); }),
-            std::make_tuple(400, std::string("/station")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/station")));
   const json s = reg.create("standards", standard("2099-12-31", "virtual-1"), "ada");
   EXPECT_EQ(s["due"], "2099-12-31");
-  EXPECT_EQ(std::get<0>(refusal([&] { reg.get("standards", 999); })), 404);
+  EXPECT_EQ(std::get<0>(refusal([&] { reg.get("standards", 999); })), server::jobs::RefusalKind::NotFound);
   const json st = b.service->station("virtual-1");
   ASSERT_EQ(st["standards"].size(), 1u);
   EXPECT_FALSE(st["standards"][0]["overdue"].get<bool>());
@@ -92,10 +94,10 @@ TEST(Registers, AJobNamesItsTerminalAndItsResultsStateConformity) {
               b.service->create(json::parse(R"({"station": "virtual-1", "customer": )" + other["id"].dump() +
                                             R"(, "terminal": )" + t["id"].dump() + items + "}"), "olga");
             }),
-            std::make_tuple(400, std::string("/terminal")))
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/terminal")))
       << "the terminal belongs to another customer";
   EXPECT_EQ(refusal([&] { b.service->create(json::parse(R"({"station": "virtual-1", "terminal": 77)" + items + "}"), "olga"); }),
-            std::make_tuple(400, std::string("/terminal")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/terminal")));
   const json job = b.service->create(json::parse(R"({"station": "virtual-1", "terminal": )" + t["id"].dump() + items + "}"), "olga");
   EXPECT_EQ(job["terminal"], t["id"]);
   EXPECT_EQ(job["customer"], c["id"]) << "the terminal's customer";

@@ -16,7 +16,7 @@
 #include "navcal/db/database.hpp"
 #include "navcal/db/repositories.hpp"
 #include "navcal/drivers/emulators/virtual_station.hpp"
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 #include "navcal/server/event_bus.hpp"
 #include "navcal/server/jobs/job_service.hpp"
 #include "navcal/server/jobs/record_export.hpp"
@@ -188,11 +188,11 @@ TEST(ScaleFactorJob, UnknownStationIs404) {
   try {
     b.service->create(json{{"station", "bench-9"}, {"items", {"scale_factor"}}}, "tester");
     FAIL();
-  } catch (const server::ApiError& e) {
-    EXPECT_EQ(e.status(), 404);
+  } catch (const server::jobs::Refusal& e) {
+    EXPECT_EQ(e.kind(), server::jobs::RefusalKind::NotFound);
     EXPECT_EQ(e.field(), "/station");
   }
-  EXPECT_THROW(b.service->get(12345), server::ApiError);
+  EXPECT_THROW(b.service->get(12345), server::jobs::Refusal);
   json st = b.service->station("virtual-1");
   EXPECT_EQ(st["state"], "idle");
 }

@@ -8,6 +8,7 @@
 #include "job_bench.hpp"
 
 #include <chrono>
+#include <optional>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -19,7 +20,7 @@
 #include "navcal/db/repositories.hpp"
 #include "navcal/drivers/formats/record_reader.hpp"
 #include "navcal/drivers/terminal_control.hpp"
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 
 using namespace navcal;
 using nlohmann::json;
@@ -197,25 +198,25 @@ TEST(SimulatorItems, RequestsAreCheckedBeforeTheyQueue) {
   const auto status_of = [&](const char* body) {
     try {
       b.service->create(json::parse(body), "tester");
-    } catch (const server::ApiError& e) {
-      return std::make_tuple(e.status(), e.field());
+    } catch (const server::jobs::Refusal& e) {
+      return std::make_tuple(std::optional<server::jobs::RefusalKind>(e.kind()), e.field());
     }
-    return std::make_tuple(201, std::string());
+    return std::make_tuple(std::optional<server::jobs::RefusalKind>(), std::string());
   };
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["velocity"], "params": {"simulator": {"imu_from_job": 999}}})"),
-            std::make_tuple(400, std::string("/params/simulator/imu_from_job")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/params/simulator/imu_from_job")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["velocity"], "params": {"simulator": {"grade": "ppp"}}})"),
-            std::make_tuple(400, std::string("/params/simulator/grade")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/params/simulator/grade")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["velocity"], "params": {"velocity": {"output_rate_hz": 500}}})"),
-            std::make_tuple(400, std::string("/params/velocity/output_rate_hz")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/params/velocity/output_rate_hz")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["position", "attitude"], "params": {"attitude": {"runs": 2}}})"),
-            std::make_tuple(400, std::string("/params/attitude")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/params/attitude")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["position"], "params": {"simulator": {"lever_arm_b_m": [0, 0, 80]}}})"),
-            std::make_tuple(400, std::string("/params/simulator/lever_arm_b_m/2")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/params/simulator/lever_arm_b_m/2")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["position"], "params": {"simulator": {"lever_arm_b_m": [0, 1]}}})"),
-            std::make_tuple(400, std::string("/params/simulator/lever_arm_b_m")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/params/simulator/lever_arm_b_m")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["bias"], "params": {"simulator": {}}})"),
-            std::make_tuple(400, std::string("/params/simulator")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/params/simulator")));
   EXPECT_EQ(status_of(R"({"station": "virtual-1", "items": ["outage_hold"], "params": {"outage_hold": {"after_s": [600, 60]}}})"),
-            std::make_tuple(400, std::string("/params/outage_hold/after_s/1")));
+            std::make_tuple(server::jobs::RefusalKind::Invalid, std::string("/params/outage_hold/after_s/1")));
 }

@@ -18,7 +18,7 @@
 #include "navcal/app/stations.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/db/repositories.hpp"
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 
 using namespace navcal;
 using nlohmann::json;
@@ -171,8 +171,8 @@ TEST(JobRecord, StepsStreamsAndAWindowOfTheCsv) {
   EXPECT_LT(lines(second), lines(all) / 3);
   EXPECT_NE(second.find(",bias-1,four_position,+z,90,"), std::string::npos);
   EXPECT_EQ(second.find(",bias-0,"), std::string::npos);
-  EXPECT_THROW(b.service->stream_csv(id, "simulator.truth", 0, 1), server::ApiError);
-  EXPECT_THROW(b.service->stream_csv(id, "terminal.imu", 10, 1), server::ApiError);
+  EXPECT_THROW(b.service->stream_csv(id, "simulator.truth", 0, 1), server::jobs::Refusal);
+  EXPECT_THROW(b.service->stream_csv(id, "terminal.imu", 10, 1), server::jobs::Refusal);
 }
 
 // An interrupted job (the server stopped during it) resumes from its last
@@ -201,13 +201,13 @@ TEST(JobResume, AnInterruptedJobContinuesAfterItsCompletedSteps) {
   // The server starts again on the same database.
   b.service = std::make_unique<server::jobs::JobService>(b.db, b.events);
   b.service->add_station(app::virtual_station_entry(*b.vs));
-  EXPECT_THROW(b.service->close(id + 1000, "tester", "no such job"), server::ApiError);
+  EXPECT_THROW(b.service->close(id + 1000, "tester", "no such job"), server::jobs::Refusal);
   json resumed = b.service->resume(id, "tester");
   EXPECT_TRUE(resumed["state"] == "queued" || resumed["state"] == "running") << resumed.dump(2);
-  EXPECT_THROW(b.service->resume(id, "tester"), server::ApiError) << "it is no longer interrupted";
+  EXPECT_THROW(b.service->resume(id, "tester"), server::jobs::Refusal) << "it is no longer interrupted";
   const json done = b.wait_finished(id, std::chrono::seconds(120));
   ASSERT_EQ(done["state"], "done") << done.dump(2);
-  EXPECT_THROW(b.service->close(id, "tester", "too late"), server::ApiError);
+  EXPECT_THROW(b.service->close(id, "tester", "too late"), server::jobs::Refusal);
 
   const auto after = steps.for_job(id);
   ASSERT_EQ(after.size(), 4u);
@@ -242,7 +242,7 @@ TEST(JobResume, AnInterruptedJobCanBeClosedWithAReason) {
   EXPECT_EQ(closed["state"], "cancelled");
   EXPECT_NE(closed["message"].get<std::string>().find("terminal returned to the customer"), std::string::npos);
   EXPECT_GT(db::SampleStore(b.db).count_imu(id, "terminal.imu"), 0);
-  EXPECT_THROW(b.service->resume(id, "tester"), server::ApiError);
+  EXPECT_THROW(b.service->resume(id, "tester"), server::jobs::Refusal);
 }
 
 // Bias stability from one static record: with white gyro noise only (the

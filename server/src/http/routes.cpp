@@ -18,8 +18,8 @@
 #include "navcal/api/openapi.hpp"
 #include "navcal/api/problem.hpp"
 #include "navcal/drivers/formats/json_text.hpp"
-#include "navcal/server/api_error.hpp"
 #include "navcal/server/jobs/job_service.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 #include "navcal/server/version.hpp"
 #include "admin_routes.hpp"
 #include "idempotency.hpp"
@@ -216,6 +216,21 @@ Router::Router(RouterConfig config, jobs::JobService& jobs, Auth& auth)
 
 Router::~Router() = default;
 
+namespace {
+int http_status(jobs::RefusalKind k) {
+  switch (k) {
+    case jobs::RefusalKind::Invalid: return 400;
+    case jobs::RefusalKind::NotFound: return 404;
+    case jobs::RefusalKind::Conflict: return 409;
+  }
+  return 400;
+}
+}  // namespace
+
+HttpResponse Router::refused(const jobs::Refusal& e, std::string_view path) {
+  return problem(http_status(e.kind()), e.title(), e.what(), e.field(), path);
+}
+
 HttpResponse Router::problem(int status, std::string_view title, std::string_view detail, std::string_view field,
                              std::string_view instance) {
   if (status < 400 || status > 599) status = 500;
@@ -271,8 +286,8 @@ HttpResponse Router::handle(const HttpRequest& req) {
     // every other caller of handle() too.
     if (req.body.size() > body_limit_for(path)) r = payload_too_large(req);
     else r = api ? dispatch(req, path, query) : serve_static(req, path);
-  } catch (const ApiError& e) {
-    r = problem(e.status(), e.title(), e.what(), e.field(), path);
+  } catch (const jobs::Refusal& e) {
+    r = refused(e, path);
   } catch (const std::exception& e) {
     std::array<unsigned char, 6> ref_bytes{};
     randombytes_buf(ref_bytes.data(), ref_bytes.size());
@@ -704,8 +719,8 @@ HttpResponse Router::create_job(const HttpRequest& req, const Principal& who, st
     HttpResponse r;
     try {
       r = run();
-    } catch (const ApiError& e) {
-      r = problem(e.status(), e.title(), e.what(), e.field(), path);
+    } catch (const jobs::Refusal& e) {
+      r = refused(e, path);
     }
     r.set_header("Cache-Control", "no-store");
     r.set_header("X-Content-Type-Options", "nosniff");

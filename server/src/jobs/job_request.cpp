@@ -8,7 +8,7 @@
 #include <utility>
 
 #include "navcal/core/orientation.hpp"
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 
 namespace navcal::server::jobs {
 namespace {
@@ -16,7 +16,7 @@ namespace {
 using nlohmann::json;
 
 [[noreturn]] void bad(const std::string& field, const std::string& detail) {
-  throw ApiError(400, "Invalid job request", detail, field);
+  throw Refusal(RefusalKind::Invalid, "Invalid job request", detail, field);
 }
 
 void reject_unknown_keys(const json& obj, const std::string& where, const std::set<std::string>& allowed) {

@@ -16,7 +16,7 @@
 #include "navcal/drivers/formats/navcal_csv.hpp"
 #include "navcal/drivers/formats/record_reader.hpp"
 #include "navcal/drivers/device_error.hpp"
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 #include "navcal/server/jobs/analysis.hpp"
 #include "navcal/server/jobs/appearance.hpp"
 #include "navcal/server/jobs/phases.hpp"
@@ -528,8 +528,8 @@ struct JobService::Impl {
       publish_job(job.id);
     };
     try {
-      ProcedureContext ctx{job.id, st, devices, recorder, steps, samples, progress, check_continue, live, ask, await_operator};
-      ctx.check_environment = check_environment;
+      ProcedureContext ctx{job.id, st, devices, recorder, steps, samples, progress, check_continue, live, ask, await_operator,
+                           check_environment};
       // A resumed job: the steps it completed before the interruption are kept and skipped.
       ctx.steps_done_before = static_cast<int>(steps.for_job(job.id).size());
       ctx.next_step_seq = 0;
@@ -680,7 +680,7 @@ void JobService::shutdown() noexcept {
 }
 
 nlohmann::json JobService::create(const nlohmann::json& body, const std::string& user) {
-  if (!body.is_object()) throw ApiError(400, "Invalid job request", "the request body must be a JSON object");
+  if (!body.is_object()) throw Refusal(RefusalKind::Invalid, "Invalid job request", "the request body must be a JSON object");
   double limit_dps = 400;
   if (body.contains("station") && body["station"].is_string()) {
     std::lock_guard lk(impl_->m);
@@ -688,7 +688,7 @@ nlohmann::json JobService::create(const nlohmann::json& body, const std::string&
     if (it == impl_->stations.end()) {
       std::string ids;
       for (auto& [id, rt] : impl_->stations) ids += (ids.empty() ? "" : ", ") + id;
-      throw ApiError(404, "Unknown station", "no station '" + body["station"].get<std::string>() + "' (stations: " + ids + ")", "/station");
+      throw Refusal(RefusalKind::NotFound, "Unknown station", "no station '" + body["station"].get<std::string>() + "' (stations: " + ids + ")", "/station");
     }
     if (it->second->station->inner_rate_limit_radps > 0) limit_dps = core::radps_to_dps(it->second->station->inner_rate_limit_radps);
   }
@@ -696,20 +696,20 @@ nlohmann::json JobService::create(const nlohmann::json& body, const std::string&
   JobRequest checked = req;
   if (req.terminal > 0) {
     const auto t = impl_->registers.terminal(req.terminal);
-    if (!t) throw ApiError(400, "Invalid job request", "no terminal " + std::to_string(req.terminal) + " is registered", "/terminal");
+    if (!t) throw Refusal(RefusalKind::Invalid, "Invalid job request", "no terminal " + std::to_string(req.terminal) + " is registered", "/terminal");
     if (req.customer > 0 && req.customer != t->customer_id)
-      throw ApiError(400, "Invalid job request",
+      throw Refusal(RefusalKind::Invalid, "Invalid job request",
                      "terminal " + std::to_string(req.terminal) + " belongs to customer " + std::to_string(t->customer_id) +
                          ", not " + std::to_string(req.customer),
                      "/terminal");
     checked.customer = t->customer_id;
   }
   if (checked.customer > 0 && !impl_->registers.customer(checked.customer))
-    throw ApiError(400, "Invalid job request", "no customer " + std::to_string(checked.customer) + " is registered", "/customer");
+    throw Refusal(RefusalKind::Invalid, "Invalid job request", "no customer " + std::to_string(checked.customer) + " is registered", "/customer");
   if (req.simulator.imu_from_job > 0) {
     const auto from = impl_->jobs.get(req.simulator.imu_from_job);
     if (!from || impl_->results.for_job(req.simulator.imu_from_job).empty())
-      throw ApiError(400, "Invalid job request",
+      throw Refusal(RefusalKind::Invalid, "Invalid job request",
                      "job " + std::to_string(req.simulator.imu_from_job) +
                          (from ? " has no results" : " does not exist") + ": the simulator's IMU takes a job's table results",
                      "/params/simulator/imu_from_job");
@@ -723,7 +723,7 @@ nlohmann::json JobService::create(const nlohmann::json& body, const std::string&
 
 nlohmann::json JobService::get(std::int64_t id) const {
   auto j = impl_->jobs.get(id);
-  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!j) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   return impl_->job_view(*j);
 }
 
@@ -738,7 +738,7 @@ nlohmann::json JobService::list(int limit, const std::string& cursor) const {
 
 nlohmann::json JobService::results(std::int64_t id) const {
   auto j = impl_->jobs.get(id);
-  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!j) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   json out = {{"job_id", id}, {"state", j->state}, {"results", json::array()}};
   // The terminal's registered specification, where the job names one.
   json limits = json::object();
@@ -769,14 +769,14 @@ nlohmann::json JobService::results(std::int64_t id) const {
 }
 
 std::string JobService::record_csv(std::int64_t id) const {
-  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!impl_->jobs.get(id)) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   std::ostringstream out;
   write_turntable_record_csv(impl_->db, id, out);
   return std::move(out).str();
 }
 
 nlohmann::json JobService::steps(std::int64_t id) const {
-  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!impl_->jobs.get(id)) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   json out = {{"job_id", id}, {"steps", json::array()}};
   std::map<std::string, int> runs;  // the run of a step within its item and kind (1, 2, …)
   for (const auto& s : impl_->steps.for_job(id)) {
@@ -802,7 +802,7 @@ const char* stream_kind_name(db::SampleStore::StreamKind k) {
 }  // namespace
 
 nlohmann::json JobService::streams(std::int64_t id) const {
-  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!impl_->jobs.get(id)) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   json out = {{"job_id", id}, {"record_sha256", impl_->samples.record_hash(id)}, {"streams", json::array()}};
   for (const auto& s : impl_->samples.streams(id))
     out["streams"].push_back({{"name", s.name}, {"kind", stream_kind_name(s.kind)}, {"count", s.count}, {"sha256", s.sha256},
@@ -812,7 +812,7 @@ nlohmann::json JobService::streams(std::int64_t id) const {
 
 std::string JobService::stream_csv(std::int64_t id, const std::string& name, std::int64_t from_ns,
                                    std::int64_t to_ns) const {
-  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!impl_->jobs.get(id)) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   std::optional<db::SampleStore::StreamKind> kind;
   std::string names;
   for (const auto& s : impl_->samples.streams(id)) {
@@ -820,9 +820,9 @@ std::string JobService::stream_csv(std::int64_t id, const std::string& name, std
     names += (names.empty() ? "" : ", ") + s.name;
   }
   if (!kind)
-    throw ApiError(404, "Unknown stream",
+    throw Refusal(RefusalKind::NotFound, "Unknown stream",
                    "job " + std::to_string(id) + " has no stream '" + name + "' (streams: " + (names.empty() ? "none" : names) + ")");
-  if (to_ns < from_ns) throw ApiError(400, "Invalid query", "to_ns is before from_ns", "to_ns");
+  if (to_ns < from_ns) throw Refusal(RefusalKind::Invalid, "Invalid query", "to_ns is before from_ns", "to_ns");
   std::ostringstream out;
   if (*kind == db::SampleStore::StreamKind::Imu) {
     write_turntable_record_csv(impl_->db, id, out, {from_ns, to_ns});
@@ -844,7 +844,7 @@ std::string JobService::stream_csv(std::int64_t id, const std::string& name, std
 
 nlohmann::json JobService::cancel(std::int64_t id, const std::string& user) {
   auto j = impl_->jobs.get(id);
-  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!j) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   // Compare-and-set: the runner may take the job between the read and the write;
   // then it is running, and the cancel goes to the runner instead.
   if (j->state == "queued" &&
@@ -863,22 +863,22 @@ nlohmann::json JobService::cancel(std::int64_t id, const std::string& user) {
     impl_->prompt_cv.notify_all();
     impl_->record(user, "job.cancel", "job " + std::to_string(id) + " (" + j->state + ": its devices are being left safe)");
   } else if (j->state == "analysing") {
-    throw ApiError(409, "Job is analysing",
+    throw Refusal(RefusalKind::Conflict, "Job is analysing",
                    "job " + std::to_string(id) + " has finished acquiring and is analysing its record; it cannot be cancelled");
   } else {
-    throw ApiError(409, "Job already finished", "job " + std::to_string(id) + " is " + j->state + " and cannot be cancelled");
+    throw Refusal(RefusalKind::Conflict, "Job already finished", "job " + std::to_string(id) + " is " + j->state + " and cannot be cancelled");
   }
   return get(id);
 }
 
 nlohmann::json JobService::resume(std::int64_t id, const std::string& user) {
   auto j = impl_->jobs.get(id);
-  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!j) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   const auto done = impl_->steps.for_job(id).size();
   if (!impl_->jobs.transition(id, "interrupted", "queued",
                               "resumed by " + user + ": queued to continue after its " + std::to_string(done) +
                                   " completed steps"))
-    throw ApiError(409, "Job not interrupted",
+    throw Refusal(RefusalKind::Conflict, "Job not interrupted",
                    "job " + std::to_string(id) + " is " + impl_->jobs.get(id)->state + "; only an interrupted job can be resumed");
   impl_->record(user, "job.resume", "job " + std::to_string(id) + " after " + std::to_string(done) + " steps");
   impl_->cv.notify_all();
@@ -888,9 +888,9 @@ nlohmann::json JobService::resume(std::int64_t id, const std::string& user) {
 
 nlohmann::json JobService::close(std::int64_t id, const std::string& user, const std::string& reason) {
   auto j = impl_->jobs.get(id);
-  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!j) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   if (!impl_->jobs.transition(id, "interrupted", "cancelled", "closed by " + user + ": " + reason))
-    throw ApiError(409, "Job not interrupted",
+    throw Refusal(RefusalKind::Conflict, "Job not interrupted",
                    "job " + std::to_string(id) + " is " + impl_->jobs.get(id)->state + "; only an interrupted job can be closed");
   impl_->record(user, "job.close", "job " + std::to_string(id) + ": " + reason);
   impl_->publish_job(id);
@@ -914,7 +914,7 @@ json prompt_json(const db::PromptRow& p) {
 }  // namespace
 
 nlohmann::json JobService::prompts(std::int64_t id) const {
-  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!impl_->jobs.get(id)) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   json out = {{"job_id", id}, {"prompts", json::array()}};
   for (const auto& p : impl_->prompts.for_job(id)) out["prompts"].push_back(prompt_json(p));
   return out;
@@ -922,11 +922,11 @@ nlohmann::json JobService::prompts(std::int64_t id) const {
 
 nlohmann::json JobService::answer_prompt(std::int64_t id, const std::string& prompt_id, const std::string& answer,
                                          const std::string& remark, const std::string& user) {
-  if (!impl_->jobs.get(id)) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!impl_->jobs.get(id)) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   const auto p = impl_->prompts.get(id, prompt_id);
-  if (!p) throw ApiError(404, "Unknown prompt", "job " + std::to_string(id) + " has asked no prompt '" + prompt_id + "'");
+  if (!p) throw Refusal(RefusalKind::NotFound, "Unknown prompt", "job " + std::to_string(id) + " has asked no prompt '" + prompt_id + "'");
   if (p->answered)
-    throw ApiError(409, "Prompt already answered",
+    throw Refusal(RefusalKind::Conflict, "Prompt already answered",
                    "prompt '" + prompt_id + "' was answered '" + p->answer + "' by " + p->answered_by + "; an answer is final");
   const json choices = json::parse(p->choices_json, nullptr, false);
   bool allowed = false;
@@ -937,9 +937,9 @@ nlohmann::json JobService::answer_prompt(std::int64_t id, const std::string& pro
         allowed = allowed || c.get<std::string>() == answer;
         list += (list.empty() ? "" : ", ") + c.get<std::string>();
       }
-  if (!allowed) throw ApiError(400, "Invalid answer", "the answer must be one of: " + list + "; got '" + answer + "'", "/answer");
+  if (!allowed) throw Refusal(RefusalKind::Invalid, "Invalid answer", "the answer must be one of: " + list + "; got '" + answer + "'", "/answer");
   if (!impl_->prompts.answer(id, prompt_id, answer, remark, user))
-    throw ApiError(409, "Prompt already answered", "prompt '" + prompt_id + "' was answered at the same moment by another client");
+    throw Refusal(RefusalKind::Conflict, "Prompt already answered", "prompt '" + prompt_id + "' was answered at the same moment by another client");
   impl_->record(user, "job.prompt.answer",
                 "job " + std::to_string(id) + " prompt " + prompt_id + ": " + answer + (remark.empty() ? "" : " (" + remark + ")"));
   impl_->prompt_cv.notify_all();
@@ -949,24 +949,24 @@ nlohmann::json JobService::answer_prompt(std::int64_t id, const std::string& pro
 nlohmann::json JobService::upload_road_log(std::int64_t id, const std::string& log_id, std::string_view body,
                                            const std::string& format_id, std::optional<long> gps_week, const std::string& user) {
   const auto j = impl_->jobs.get(id);
-  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!j) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   const auto log = road_log_from(log_id);
-  if (!log) throw ApiError(404, "Unknown log", "a road test has two logs: 'reference' and 'terminal', not '" + log_id + "'");
+  if (!log) throw Refusal(RefusalKind::NotFound, "Unknown log", "a road test has two logs: 'reference' and 'terminal', not '" + log_id + "'");
   const auto format = drivers::formats::parse_format(format_id);
   if (!format)
-    throw ApiError(400, "Invalid query", "unknown format '" + format_id + "' (use auto, gpfpd, inspvax, sbg, nmea or csv)", "format");
+    throw Refusal(RefusalKind::Invalid, "Invalid query", "unknown format '" + format_id + "' (use auto, gpfpd, inspvax, sbg, nmea or csv)", "format");
   const JobRequest req = stored_job_request(j->request_json, {1e9});
   if (!has_road_item(req))
-    throw ApiError(409, "No road item",
+    throw Refusal(RefusalKind::Conflict, "No road item",
                    "job " + std::to_string(id) + " measures no item on the road (give /params/position/method \"road\" when creating it)");
   if (j->state != "queued" && j->state != "running" && j->state != "awaiting_operator" && j->state != "interrupted")
-    throw ApiError(409, "Job has finished acquiring",
+    throw Refusal(RefusalKind::Conflict, "Job has finished acquiring",
                    "job " + std::to_string(id) + " is " + j->state + ": its record is closed to new logs");
   // One upload of a job at a time: the check and the append are one step.
   std::lock_guard lk(impl_->upload_m);
   const std::string stream = road_stream(*log);
   if (impl_->samples.count(id, stream) > 0)
-    throw ApiError(409, "Log already uploaded",
+    throw Refusal(RefusalKind::Conflict, "Log already uploaded",
                    "job " + std::to_string(id) + " holds its " + log_id + " log already (stream " + stream +
                        "); a record is never rewritten: create a new job to analyse other logs");
   const RoadLog other_log = *log == RoadLog::Reference ? RoadLog::Terminal : RoadLog::Reference;
@@ -977,7 +977,7 @@ nlohmann::json JobService::upload_road_log(std::int64_t id, const std::string& l
   try {
     u = parse_road_upload(*log, body, *format, gps_week, other.empty() ? nullptr : &other);
   } catch (const std::invalid_argument& e) {
-    throw ApiError(400, "Unreadable log", e.what());
+    throw Refusal(RefusalKind::Invalid, "Unreadable log", e.what());
   }
   constexpr std::size_t kBlock = 1000;
   for (std::size_t i = 0; i < u.epochs.size(); i += kBlock)
@@ -1008,9 +1008,9 @@ nlohmann::json JobService::upload_road_log(std::int64_t id, const std::string& l
 
 nlohmann::json JobService::enter_environment(std::int64_t id, double temperature_c, double humidity_pct, const std::string& user) {
   const auto j = impl_->jobs.get(id);
-  if (!j) throw ApiError(404, "Unknown job", "no job " + std::to_string(id));
+  if (!j) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
   if (j->state != "queued" && j->state != "running" && j->state != "awaiting_operator" && j->state != "interrupted")
-    throw ApiError(409, "Job has finished acquiring", "job " + std::to_string(id) + " is " + j->state + ": its record is closed");
+    throw Refusal(RefusalKind::Conflict, "Job has finished acquiring", "job " + std::to_string(id) + " is " + j->state + ": its record is closed");
   EnvironmentLimits limits;
   {
     std::lock_guard lk(impl_->m);
@@ -1038,7 +1038,7 @@ nlohmann::json JobService::stations() const {
 nlohmann::json JobService::station(const std::string& id) const {
   std::lock_guard lk(impl_->m);
   auto it = impl_->stations.find(id);
-  if (it == impl_->stations.end()) throw ApiError(404, "Unknown station", "no station '" + id + "'");
+  if (it == impl_->stations.end()) throw Refusal(RefusalKind::NotFound, "Unknown station", "no station '" + id + "'");
   return impl_->station_json(*it->second);
 }
 

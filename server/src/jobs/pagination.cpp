@@ -2,12 +2,12 @@
 
 #include <stdexcept>
 
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 
 namespace navcal::server::jobs {
 
 std::int64_t page_start(int limit, const std::string& cursor) {
-  if (limit < 1 || limit > 500) throw ApiError(400, "Invalid query", "limit must be within 1…500", "limit");
+  if (limit < 1 || limit > 500) throw Refusal(RefusalKind::Invalid, "Invalid query", "limit must be within 1…500", "limit");
   if (cursor.empty()) return 0;
   try {
     std::size_t used = 0;
@@ -15,7 +15,7 @@ std::int64_t page_start(int limit, const std::string& cursor) {
     if (used != cursor.size() || before <= 0) throw std::invalid_argument("cursor");
     return before;
   } catch (const std::exception&) {
-    throw ApiError(400, "Invalid query", "cursor must be a value returned as next_cursor", "cursor");
+    throw Refusal(RefusalKind::Invalid, "Invalid query", "cursor must be a value returned as next_cursor", "cursor");
   }
 }
 

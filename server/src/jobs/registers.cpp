@@ -5,7 +5,7 @@
 #include <ctime>
 #include <set>
 
-#include "navcal/server/api_error.hpp"
+#include "navcal/server/jobs/refusal.hpp"
 #include "navcal/server/jobs/job_request.hpp"
 
 namespace navcal::server::jobs {
@@ -14,7 +14,7 @@ namespace {
 using nlohmann::json;
 
 [[noreturn]] void bad(const std::string& field, const std::string& detail) {
-  throw ApiError(400, "Invalid register entry", detail, field);
+  throw Refusal(RefusalKind::Invalid, "Invalid register entry", detail, field);
 }
 
 void only(const json& body, const std::set<std::string>& allowed) {
@@ -105,7 +105,7 @@ json standard_json(const db::StandardRow& s) {
 }
 
 [[noreturn]] void unknown(const std::string& reg, std::int64_t id) {
-  throw ApiError(404, "Unknown register entry", "no entry " + std::to_string(id) + " in " + reg);
+  throw Refusal(RefusalKind::NotFound, "Unknown register entry", "no entry " + std::to_string(id) + " in " + reg);
 }
 
 }  // namespace
@@ -146,7 +146,7 @@ json Registers::create(const std::string& reg, const json& body, const std::stri
     t.limits_json = limits(body);
     t.created_by = user;
     if (const auto other = repo_.terminal_by_identity(t.maker, t.model, t.serial))
-      throw ApiError(409, "Terminal already registered",
+      throw Refusal(RefusalKind::Conflict, "Terminal already registered",
                      t.maker + " " + t.model + " serial " + t.serial + " is terminal " + std::to_string(other->id));
     t.id = repo_.add_terminal(t);
     audit_(user, "terminal.create", "terminal " + std::to_string(t.id) + ": " + t.maker + " " + t.model + " " + t.serial);

@@ -17,7 +17,7 @@
 #include "navcal/server/auth.hpp"
 
 namespace navcal::server {
-namespace jobs { class JobService; }
+namespace jobs { class JobService; class Refusal; }
 class IdempotencyStore;
 class AdminRoutes;
 
@@ -97,6 +97,8 @@ class Router {
 
   HttpResponse dispatch(const HttpRequest& req, std::string_view path, std::string_view query);
   HttpResponse serve_static(const HttpRequest& req, std::string_view path);
+  /// What the engine refused, as problem+json: the refusal's kind gives the status.
+  static HttpResponse refused(const jobs::Refusal& e, std::string_view path);
   std::variant<Principal, HttpResponse> authenticate(const HttpRequest& req, std::string_view path);
 
   HttpResponse create_job(const HttpRequest& req, const Principal& who, std::string_view path);

@@ -213,7 +213,7 @@ struct RequestLimits {
   double inner_rate_limit_dps = 400;
 };
 
-/// Throws ApiError(400) naming the field as a JSON pointer for anything wrong
+/// Throws Refusal (Invalid) naming the field as a JSON pointer for anything wrong
 /// (types, unknown keys, ranges); the station's existence is checked by the caller.
 JobRequest parse_job_request(const nlohmann::json& body, const RequestLimits& limits);
 

@@ -6,7 +6,7 @@
 
 namespace navcal::server::jobs {
 
-/// The row id a page continues before (0: the first page). Throws ApiError 400
+/// The row id a page continues before (0: the first page). Throws Refusal Invalid
 /// naming `limit` (outside 1…500) or `cursor` (not a value a page returned).
 std::int64_t page_start(int limit, const std::string& cursor);
 

@@ -3,7 +3,7 @@
 // with the limits of its own specification, for conformity statements), and
 // each station's measurement standards with their calibration due dates (a
 // station does not start a job while one of its standards is past due).
-// Validation names the field (ApiError 400 with a JSON pointer); lists are
+// Validation names the field (Refusal Invalid with a JSON pointer); lists are
 // newest first with cursor pagination, as the jobs list.
 #include <cstdint>
 #include <functional>
@@ -28,9 +28,9 @@ class Registers {
   using StationExists = std::function<bool(const std::string& id)>;
   Registers(std::shared_ptr<db::Database> db, Audit audit, StationExists station_exists);
 
-  /// POST /api/v1/{register}: 201's body. Throws ApiError 400 naming the field.
+  /// POST /api/v1/{register}: 201's body. Throws Refusal Invalid naming the field.
   nlohmann::json create(const std::string& reg, const nlohmann::json& body, const std::string& user);
-  /// GET /api/v1/{register}/{id}; 404 ApiError.
+  /// GET /api/v1/{register}/{id}; NotFound Refusal.
   nlohmann::json get(const std::string& reg, std::int64_t id) const;
   /// GET /api/v1/{register}?limit=&cursor= → {"<register>": [...], "next_cursor"}.
   nlohmann::json list(const std::string& reg, int limit, const std::string& cursor) const;
