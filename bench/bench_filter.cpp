@@ -92,6 +92,33 @@ void BM_FilterHour200HzImu10HzFixes(benchmark::State& state) {
 }
 BENCHMARK(BM_FilterHour200HzImu10HzFixes)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
+// A terminal reporting its 1σ with every 200 Hz output epoch (INSPVAXA, the
+// virtual terminal): the filter of the benchmark above plus, at each epoch,
+// the variances by the full covariance() (arg 0) or by covariance_diagonal()
+// (arg 1). The ratio of the two is the saving of every simulator run.
+void BM_FilterHourWithSigmaEveryEpoch(benchmark::State& state) {
+  static const Input in = make_input(false);
+  const bool diagonal = state.range(0) == 1;
+  GnssInsConfig c;
+  c.noise.gyro_arw_radpsqrts = dpsh_to_radpssqrt(0.1);
+  c.noise.accel_vrw_mpspsqrts = 0.05 / 60.0;
+  c.lever_arm_b_m = kLeverArm_b_m;
+  for (auto _ : state) {
+    GnssInsFilter f(in.initial, c);
+    std::size_t next_fix = 0;
+    double checksum = 0.0;
+    for (std::size_t i = 0; i < in.imu.size(); ++i) {
+      f.predict(in.imu[i]);
+      if (next_fix < in.fixes.size() && in.fix_after[next_fix] == i) checksum += f.update(in.fixes[next_fix++]).nis;
+      checksum += diagonal ? f.covariance_diagonal()(GnssInsFilter::kPosition) : f.covariance()(0, 0);
+    }
+    benchmark::DoNotOptimize(checksum);
+  }
+  state.SetLabel(diagonal ? "covariance_diagonal()" : "covariance()");
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * in.imu.size()));
+}
+BENCHMARK(BM_FilterHourWithSigmaEveryEpoch)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
 // The mechanisation alone over the same hour (ideal IMU: a free-running solution with
 // the biased one leaves the height range through the unstable vertical channel): the
 // floor the filter sits on.

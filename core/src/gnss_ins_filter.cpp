@@ -147,7 +147,7 @@ void GnssInsFilter::predict(GpsTimeNs t, double dt_s, const Eigen::Vector3d& dth
   if (step_s_ >= config_.covariance_step_s * (1.0 - 1e-9)) propagate_covariance();
 }
 
-Covariance GnssInsFilter::transition_and_noise(Covariance& Qd) const {
+Covariance GnssInsFilter::error_dynamics() const {
   const double T = step_s_;
   const Eigen::Matrix3d C = C_dt_ / T;      // mean attitude over the step
   const Eigen::Vector3d f_n = f_n_dt_ / T;  // mean specific force in ENU
@@ -174,24 +174,38 @@ Covariance GnssInsFilter::transition_and_noise(Covariance& Qd) const {
     F.block<3, 3>(kGyroBias, kGyroBias).diagonal().setConstant(-1.0 / n.gyro_bias_tau_s);
   if (n.accel_bias_tau_s > 0.0)
     F.block<3, 3>(kAccelBias, kAccelBias).diagonal().setConstant(-1.0 / n.accel_bias_tau_s);
+  return F;
+}
 
-  const Covariance FT = F * T;
-  Covariance Phi = FT + 0.5 * (FT * FT);
-  Phi.diagonal().array() += 1.0;
-
+Vector15d GnssInsFilter::noise_densities() const {
   // Q_c is diagonal: the white-noise densities are equal on the three axes, so
   // Ĉ·q·I·Ĉᵀ = q·I in the navigation frame.
+  const GnssInsNoise& n = config_.noise;
   Vector15d q = Vector15d::Zero();
   q.segment<3>(kVelocity).setConstant(n.accel_vrw_mpspsqrts * n.accel_vrw_mpspsqrts);
   q.segment<3>(kAttitude).setConstant(n.gyro_arw_radpsqrts * n.gyro_arw_radpsqrts);
   q.segment<3>(kGyroBias).setConstant(n.gyro_bias_rw_radpspsqrts * n.gyro_bias_rw_radpspsqrts);
   q.segment<3>(kAccelBias).setConstant(n.accel_bias_rw_mps2psqrts * n.accel_bias_rw_mps2psqrts);
+  return q;
+}
+
+Covariance GnssInsFilter::transition(const Covariance& F) const {
+  const Covariance FT = F * step_s_;
+  Covariance Phi = FT + 0.5 * (FT * FT);
+  Phi.diagonal().array() += 1.0;
+  return Phi;
+}
+
+Covariance GnssInsFilter::transition_and_noise(Covariance& Qd) const {
+  const double T = step_s_;
+  const Covariance F = error_dynamics();
+  const Vector15d q = noise_densities();
   const Covariance FQ = F * q.asDiagonal();  // F·Q_c
   Qd = FQ * (0.5 * T * T);
   Qd += Qd.transpose().eval();
   Qd += (FQ * F.transpose()) * (T * T * T / 3.0);
   Qd.diagonal() += q * T;
-  return Phi;
+  return transition(F);
 }
 
 void GnssInsFilter::propagate_covariance() {
@@ -203,6 +217,22 @@ void GnssInsFilter::propagate_covariance() {
   step_s_ = 0.0;
   C_dt_.setZero();
   f_n_dt_.setZero();
+}
+
+Vector15d GnssInsFilter::covariance_diagonal() const {
+  if (!(step_s_ > 0.0)) return P_.diagonal();
+  // diag(Φ·P·Φᵀ + Q_d) without the full products: row i of Φ·P dotted with
+  // row i of Φ, and Q_d's diagonal term by term (the expression of
+  // transition_and_noise: F_ii·q_i·T² + Σ_k F_ik²·q_k·T³/3 + q_i·T).
+  const double T = step_s_;
+  const Covariance F = error_dynamics();
+  const Covariance Phi = transition(F);
+  const Vector15d q = noise_densities();
+  Vector15d d = (Phi * P_).cwiseProduct(Phi).rowwise().sum();
+  d += F.diagonal().cwiseProduct(q) * (T * T);
+  d += F.cwiseAbs2() * q * (T * T * T / 3.0);
+  d += q * T;
+  return d;
 }
 
 Covariance GnssInsFilter::covariance() const {

@@ -407,6 +407,38 @@ TEST(GnssInsFilter, JosephUpdateKeepsCovarianceSymmetricPositiveDefinite) {
   RecordProperty("largest_attitude_sigma_rad", sci(std::sqrt(largest_variance.segment<3>(GnssInsFilter::kAttitude).maxCoeff())));
 }
 
+// The variances a terminal reports with every output epoch are the diagonal
+// of the full covariance, at every IMU epoch: between covariance steps (a
+// pending part propagated), just after one, and after a fix; with and without
+// Gauss-Markov bias terms (the F_ii of the noise term).
+TEST(GnssInsFilter, CovarianceDiagonalIsTheDiagonalOfTheCovariance) {
+  for (const double tau_s : {0.0, 300.0}) {
+    RunSetup setup;
+    setup.scenario = scenario_with(manoeuvres_600s());
+    setup.imu_rate_hz = 200.0;
+    setup.fix_rate_hz = 10.0;
+    setup.imu = tactical_imu();
+    setup.config.noise = gnss_ins_noise_from(setup.imu, setup.imu_rate_hz);
+    setup.config.noise.gyro_bias_tau_s = setup.config.noise.accel_bias_tau_s = tau_s;
+    setup.config.covariance_step_s = 0.05;  // 10 epochs: most epochs have a pending part
+    setup.fix_velocity = true;
+    setup.fix_sigma_v_enu_mps.setConstant(0.05);
+    long checked = 0;
+    double worst = 0;
+    run(setup, [&](double, const TruthEpoch&, const GnssInsFilter& f, bool) {
+      const Vector15d full = f.covariance().diagonal();
+      const Vector15d d = f.covariance_diagonal();
+      for (int i = 0; i < GnssInsFilter::kStates; ++i) {
+        ASSERT_GT(full(i), 0.0);
+        worst = std::max(worst, std::abs(d(i) - full(i)) / full(i));
+      }
+      ++checked;
+    });
+    EXPECT_GT(checked, 100000) << "tau " << tau_s;
+    EXPECT_LT(worst, 1e-12) << "tau " << tau_s << ": relative difference";
+  }
+}
+
 // Before any fix the solution is inertial-only; a fix makes it aided with the fix's
 // solution type; it falls back after aided_timeout_s without fixes.
 TEST(GnssInsFilter, StatusFollowsTheLastFix) {

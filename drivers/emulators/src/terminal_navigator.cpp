@@ -354,11 +354,11 @@ struct TerminalNavigator::Impl {
       o.epoch.satellites = o.mode == TerminalNavMode::Inertial ? 0 : last_fix->satellites;
       o.epoch.pdop = last_fix->pdop;
     }
-    const auto P = filter->covariance();
+    const auto P = filter->covariance_diagonal();
     for (int i = 0; i < 3; ++i) {
-      o.sigma_position_enu_m[i] = std::sqrt(std::max(0.0, P(core::GnssInsFilter::kPosition + i, core::GnssInsFilter::kPosition + i)));
-      o.sigma_velocity_enu_mps[i] = std::sqrt(std::max(0.0, P(core::GnssInsFilter::kVelocity + i, core::GnssInsFilter::kVelocity + i)));
-      o.sigma_attitude_rad[i] = std::sqrt(std::max(0.0, P(core::GnssInsFilter::kAttitude + i, core::GnssInsFilter::kAttitude + i)));
+      o.sigma_position_enu_m[i] = std::sqrt(std::max(0.0, P(core::GnssInsFilter::kPosition + i)));
+      o.sigma_velocity_enu_mps[i] = std::sqrt(std::max(0.0, P(core::GnssInsFilter::kVelocity + i)));
+      o.sigma_attitude_rad[i] = std::sqrt(std::max(0.0, P(core::GnssInsFilter::kAttitude + i)));
     }
     o.seconds_since_fix = filter->seconds_since_fix();
     return o;

@@ -182,6 +182,9 @@ class GnssInsFilter {
   /// Error covariance at the current time (propagated over the pending part of a
   /// covariance step if any; the filter itself is not changed). Units as the states.
   Covariance covariance() const;
+  /// The diagonal of covariance() (the variances), at a third of its cost: for
+  /// a terminal that reports its 1σ with every output epoch.
+  Eigen::Matrix<double, kStates, 1> covariance_diagonal() const;
 
   GnssInsStatus status() const;
   /// Seconds from the last applied fix to the filter time; +∞ before the first.
@@ -193,6 +196,12 @@ class GnssInsFilter {
 
  private:
   void propagate_covariance();
+  /// F, the error dynamics over the pending covariance step.
+  Covariance error_dynamics() const;
+  /// Φ = I + F·T + (F·T)²/2 over the pending step.
+  Covariance transition(const Covariance& F) const;
+  /// The diagonal of the continuous process noise Q_c.
+  Eigen::Matrix<double, kStates, 1> noise_densities() const;
   Covariance transition_and_noise(Covariance& Qd) const;
   void feed_back(const Eigen::Matrix<double, kStates, 1>& dx);
 
