@@ -560,6 +560,22 @@ TEST_F(TurntableEmulatorRaw, GimbalAttitudeAndPlateRateMatchCommandedAngles) {
       EXPECT_NEAR(pm.omega_np_p_radps.z(), expected.z(), 1e-3);
     }
   }
+  // At rest again, at new angles: the attitude is the new one (not the last
+  // standing still's), the same matrix step after step, and the rate zero.
+  ASSERT_EQ(go_position(*raw, kInner, 90.0f, 100.0f), c3::Ok);
+  ASSERT_EQ(go_position(*raw, kOuter, 120.0f, 100.0f), c3::Ok);
+  for (int n : {kInner, kOuter}) wait_axis(n, [](const AxisRegs& r) { return r.has(c3::InPosition); });
+  const std::uint64_t n3 = log->seen();
+  ASSERT_TRUE(wait_for([&] { return log->seen() > n3 + 20; }));
+  {
+    const auto steps = log->snapshot();
+    const Eigen::Matrix3d C_rest = rz(core::deg_to_rad(120)) * rx(middle) * rz(core::deg_to_rad(90));
+    for (std::size_t k = steps.size() - 10; k < steps.size(); ++k) {
+      EXPECT_LT((steps[k].C_plate_n - C_rest).cwiseAbs().maxCoeff(), 1e-9) << "step " << k;
+      EXPECT_EQ(steps[k].C_plate_n, steps[k - 1].C_plate_n) << "standing still, step " << k;
+      EXPECT_LT(steps[k].omega_np_p_radps.norm(), 1e-9);
+    }
+  }
   std::lock_guard lock(log->m);
   EXPECT_EQ(log->bad_time_steps, 0u) << "plate motion must arrive once per physics step, in time order";
   EXPECT_LT(log->max_dt_error, 1e-12);

@@ -18,6 +18,7 @@
 
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -123,6 +124,12 @@ struct TurntableEmulator::Impl {
   core::GpsTimeNs t0 = 0;
   std::int64_t step_ns = 0, step_index = 0;
   Eigen::Matrix3d C_prev = Eigen::Matrix3d::Identity();
+  // The physics loop's standing-still cache: the angles of the last step, and
+  // the attitude and rate last computed with the previous step at the same angles.
+  std::array<double, 3> prev_pos{std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0}, rest_pos{};
+  bool rest_cache_valid = false;
+  Eigen::Matrix3d rest_C = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d rest_omega = Eigen::Vector3d::Zero();
 
   // ---- server thread ----
   modbus_t* ctx = nullptr;
@@ -572,8 +579,21 @@ struct TurntableEmulator::Impl {
             PlateMotion pm;
             pm.t = t0 + step_index * step_ns;
             pm.dt_s = dt;
-            pm.C_plate_n = plate_attitude();
-            pm.omega_np_p_radps = turntable_kinematics::mean_body_rate(C_prev, pm.C_plate_n, dt);
+            // At rest the angles repeat, and so do the attitude and the rate
+            // (pure functions of them): reuse the last step's, bit for bit.
+            const std::array<double, 3> pos{axes[0].pos_rad, axes[1].pos_rad, axes[2].pos_rad};
+            if (!(rest_cache_valid && pos == rest_pos && pos == prev_pos)) {
+              pm.C_plate_n = plate_attitude();
+              pm.omega_np_p_radps = turntable_kinematics::mean_body_rate(C_prev, pm.C_plate_n, dt);
+              rest_cache_valid = pos == prev_pos;  // C_prev and C equal: the rate of standing still
+              rest_pos = pos;
+              rest_C = pm.C_plate_n;
+              rest_omega = pm.omega_np_p_radps;
+            } else {
+              pm.C_plate_n = rest_C;
+              pm.omega_np_p_radps = rest_omega;
+            }
+            prev_pos = pos;
             C_prev = pm.C_plate_n;
             motions.push_back(pm);
           }
@@ -755,6 +775,8 @@ struct TurntableEmulator::Impl {
     {
       std::lock_guard lock(mutex);
       C_prev = plate_attitude();
+      prev_pos[0] = std::numeric_limits<double>::quiet_NaN();
+      rest_cache_valid = false;
     }
     running = true;
     server_thread = std::thread([this] { server_loop(); });
