@@ -23,7 +23,7 @@ if ! [[ "$seconds" =~ ^[0-9]+$ ]] || [ "$seconds" -lt 1 ]; then
   exit 2
 fi
 
-all_targets=(gtimu nmea0183 novatel sbg_text navcal_csv record_reader turntable_record caltt3 terminal_stream gsim_imu_frame)
+all_targets=(gtimu nmea0183 novatel sbg_text navcal_csv record_reader turntable_record caltt3 terminal_stream gsim_imu_frame flat_json)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all_targets[@]}")
 for t in "${targets[@]}"; do

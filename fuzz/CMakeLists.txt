@@ -18,6 +18,7 @@ set(NAVCAL_FUZZ_TARGETS
   caltt3         # decode_f32/i32/u32 in every word order
   terminal_stream   # detail::TerminalStream::push_bytes and counters
   gsim_imu_frame    # GsimImuFrameDecoder (the simulator's binary IMU frame)
+  flat_json         # read_flat_json_object against the full JSON reader
 )
 
 add_custom_target(navcal_fuzz)

@@ -17,6 +17,7 @@ add_library(navcal_formats
   src/gsim_imu_frame.cpp
   src/scenario_json.cpp
   src/json_text.cpp
+  src/flat_json.cpp
 )
 add_library(navcal::formats ALIAS navcal_formats)
 target_include_directories(navcal_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,4 +1,5 @@
 #include "navcal/drivers/gsim_simulator.hpp"
+#include "navcal/drivers/formats/flat_json.hpp"
 #include "navcal/drivers/formats/json_text.hpp"
 
 #include <arpa/inet.h>
@@ -20,6 +21,8 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -78,10 +81,44 @@ std::string seconds_text(std::chrono::milliseconds d) {
   return buf;
 }
 
-double number_or_nan(const json& j, const char* k) {
-  const auto it = j.find(k);
-  return it != j.end() && it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
-}
+/// An event line's fields, from the tree of the full reader.
+struct TreeFields {
+  const json& j;
+  double number(const char* k) const {
+    const auto it = j.find(k);
+    return it != j.end() && it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
+  }
+  std::optional<std::int64_t> integer(const char* k) const {
+    const auto it = j.find(k);
+    if (it == j.end() || !it->is_number_integer()) return std::nullopt;
+    return it->get<std::int64_t>();
+  }
+  std::optional<std::string_view> string(const char* k) const {
+    const auto it = j.find(k);
+    if (it == j.end() || !it->is_string()) return std::nullopt;
+    return std::string_view(it->get_ref<const std::string&>());
+  }
+};
+
+/// The same fields from the one-level reader (the truth and gnss lines: the
+/// hot path, read without a tree).
+struct FlatFields {
+  const formats::FlatJsonObject& o;
+  double number(const char* k) const {
+    const auto* v = o.find(k);
+    return v && v->is_number() ? v->as_double() : std::numeric_limits<double>::quiet_NaN();
+  }
+  std::optional<std::int64_t> integer(const char* k) const {
+    const auto* v = o.find(k);
+    if (!v || v->type != formats::FlatJsonValue::Type::Integer) return std::nullopt;
+    return v->integer;
+  }
+  std::optional<std::string_view> string(const char* k) const {
+    const auto* v = o.find(k);
+    if (!v || v->type != formats::FlatJsonValue::Type::String) return std::nullopt;
+    return v->string;
+  }
+};
 
 }  // namespace
 
@@ -309,6 +346,16 @@ struct GsimSimulator::Impl {
   }
 
   void on_line(std::string_view line, Batch& b) {
+    // The truth and gnss events, thousands a second, are one-level objects:
+    // read without a tree. Anything else, or a line the one-level reader
+    // declines, goes to the full reader.
+    if (const auto flat = formats::read_flat_json_object(line)) {
+      const FlatFields f{*flat};
+      if (const auto ev = f.string("event"); ev && (*ev == "truth" || *ev == "gnss")) {
+        on_fix_event(*ev, f, b);
+        return;
+      }
+    }
     // A simulator's line is a few levels deep; a deeper or broken one is garbage.
     auto parsed = formats::try_parse_json_text(line, {.max_depth = 16, .max_bytes = line.size()});
     if (!parsed || !parsed->is_object()) {
@@ -336,48 +383,44 @@ struct GsimSimulator::Impl {
     b.replies.emplace_back(key, std::move(j));
   }
 
-  void on_event(const std::string& kind, const json& j, Batch& b) {
-    const auto t_it = j.find("t_ns");
-    const bool has_t = t_it != j.end() && t_it->is_number_integer();
+  /// A truth or gnss event; `Fields` reads the line's members (TreeFields or FlatFields).
+  template <class Fields>
+  static void on_fix_event(std::string_view kind, const Fields& f, Batch& b) {
+    const auto t = f.integer("t_ns");
+    if (!t) {
+      ++b.garbage;
+      return;
+    }
     // truth and gnss events share the time tag, position and velocity fields.
-    const auto position_velocity = [&] {
-      core::NavEpoch e;
-      e.t = t_it->get<core::GpsTimeNs>();
-      e.lat_rad = number_or_nan(j, "lat_rad");
-      e.lon_rad = number_or_nan(j, "lon_rad");
-      e.height_m = number_or_nan(j, "height_m");
-      e.v_enu_mps = Eigen::Vector3d(number_or_nan(j, "ve_mps"), number_or_nan(j, "vn_mps"), number_or_nan(j, "vu_mps"));
-      return e;
-    };
+    core::NavEpoch e;
+    e.t = *t;
+    e.lat_rad = f.number("lat_rad");
+    e.lon_rad = f.number("lon_rad");
+    e.height_m = f.number("height_m");
+    e.v_enu_mps = Eigen::Vector3d(f.number("ve_mps"), f.number("vn_mps"), f.number("vu_mps"));
     if (kind == "truth") {
-      if (!has_t) {
-        ++b.garbage;
-        return;
-      }
-      core::NavEpoch e = position_velocity();
-      e.heading_rad = number_or_nan(j, "heading_rad");
-      e.pitch_rad = number_or_nan(j, "pitch_rad");
-      e.roll_rad = number_or_nan(j, "roll_rad");
+      e.heading_rad = f.number("heading_rad");
+      e.pitch_rad = f.number("pitch_rad");
+      e.roll_rad = f.number("roll_rad");
       b.truth.push_back(e);
       return;
     }
-    if (kind == "gnss") {
-      // A fix the simulator's receiver handed the terminal: position and
-      // velocity, its solution type, satellites and PDOP (no attitude).
-      if (!has_t) {
-        ++b.garbage;
-        return;
-      }
-      core::NavEpoch e = position_velocity();
-      e.pdop = number_or_nan(j, "pdop");
-      const auto sats = j.find("satellites");
-      if (sats != j.end() && sats->is_number_integer()) e.satellites = static_cast<int>(std::clamp<std::int64_t>(sats->get<std::int64_t>(), -1, 1000));
-      const auto sol = j.find("solution");
-      if (sol != j.end() && sol->is_string())
-        e.solution = core::parse_nav_solution(sol->get_ref<const std::string&>()).value_or(core::NavSolution::Unknown);
-      b.gnss.push_back(e);
+    // A fix the simulator's receiver handed the terminal: position and
+    // velocity, its solution type, satellites and PDOP (no attitude).
+    e.pdop = f.number("pdop");
+    if (const auto sats = f.integer("satellites")) e.satellites = static_cast<int>(std::clamp<std::int64_t>(*sats, -1, 1000));
+    if (const auto sol = f.string("solution"))
+      e.solution = core::parse_nav_solution(*sol).value_or(core::NavSolution::Unknown);
+    b.gnss.push_back(e);
+  }
+
+  void on_event(const std::string& kind, const json& j, Batch& b) {
+    if (kind == "truth" || kind == "gnss") {
+      on_fix_event(kind, TreeFields{j}, b);
       return;
     }
+    const auto t_it = j.find("t_ns");
+    const bool has_t = t_it != j.end() && t_it->is_number_integer();
     SimEvent ev;
     if (kind == "state") {
       const auto st = j.find("state");
@@ -499,7 +542,7 @@ SimStatus GsimSimulator::status() {
     s.satellites_off = d.at("satellites_off").get<int>();
     s.power_offset_db = d.at("power_offset_db").get<double>();
     s.satellites = d.at("satellites").get<int>();
-    s.pdop = number_or_nan(d, "pdop");
+    s.pdop = TreeFields{d}.number("pdop");
   } catch (const json::exception& e) {
     impl_->fail(std::string("STATUS reply not understood (") + e.what() + ")");
   }
