@@ -69,23 +69,34 @@ Input make_input(bool ideal) {
   return in;
 }
 
-void BM_FilterHour200HzImu10HzFixes(benchmark::State& state) {
-  static const Input in = make_input(false);
+// The filter of the tactical-grade input: its white noise and the lever arm.
+GnssInsConfig filter_config() {
   GnssInsConfig c;
   c.noise.gyro_arw_radpsqrts = dpsh_to_radpssqrt(0.1);
   c.noise.accel_vrw_mpspsqrts = 0.05 / 60.0;
   c.lever_arm_b_m = kLeverArm_b_m;
-  for (auto _ : state) {
-    GnssInsFilter f(in.initial, c);
-    std::size_t next_fix = 0;
-    double checksum = 0.0;
-    for (std::size_t i = 0; i < in.imu.size(); ++i) {
-      f.predict(in.imu[i]);
-      if (next_fix < in.fixes.size() && in.fix_after[next_fix] == i) checksum += f.update(in.fixes[next_fix++]).nis;
-    }
-    checksum += f.state().lat_rad + f.gyro_bias_radps().x();
-    benchmark::DoNotOptimize(checksum);
+  return c;
+}
+
+// One pass over the hour: predict on every increment, update at every fix,
+// then `after_epoch(f)` (what it returns is added to the checksum).
+template <class AfterEpoch>
+double run_hour(const Input& in, const GnssInsConfig& c, AfterEpoch&& after_epoch) {
+  GnssInsFilter f(in.initial, c);
+  std::size_t next_fix = 0;
+  double checksum = 0.0;
+  for (std::size_t i = 0; i < in.imu.size(); ++i) {
+    f.predict(in.imu[i]);
+    if (next_fix < in.fixes.size() && in.fix_after[next_fix] == i) checksum += f.update(in.fixes[next_fix++]).nis;
+    checksum += after_epoch(f);
   }
+  return checksum + f.state().lat_rad + f.gyro_bias_radps().x();
+}
+
+void BM_FilterHour200HzImu10HzFixes(benchmark::State& state) {
+  static const Input in = make_input(false);
+  const GnssInsConfig c = filter_config();
+  for (auto _ : state) benchmark::DoNotOptimize(run_hour(in, c, [](const GnssInsFilter&) { return 0.0; }));
   state.counters["epochs"] = static_cast<double>(in.imu.size());
   state.counters["fixes"] = static_cast<double>(in.fixes.size());
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * in.imu.size()));
@@ -99,21 +110,11 @@ BENCHMARK(BM_FilterHour200HzImu10HzFixes)->Unit(benchmark::kMillisecond)->MinTim
 void BM_FilterHourWithSigmaEveryEpoch(benchmark::State& state) {
   static const Input in = make_input(false);
   const bool diagonal = state.range(0) == 1;
-  GnssInsConfig c;
-  c.noise.gyro_arw_radpsqrts = dpsh_to_radpssqrt(0.1);
-  c.noise.accel_vrw_mpspsqrts = 0.05 / 60.0;
-  c.lever_arm_b_m = kLeverArm_b_m;
-  for (auto _ : state) {
-    GnssInsFilter f(in.initial, c);
-    std::size_t next_fix = 0;
-    double checksum = 0.0;
-    for (std::size_t i = 0; i < in.imu.size(); ++i) {
-      f.predict(in.imu[i]);
-      if (next_fix < in.fixes.size() && in.fix_after[next_fix] == i) checksum += f.update(in.fixes[next_fix++]).nis;
-      checksum += diagonal ? f.covariance_diagonal()(GnssInsFilter::kPosition) : f.covariance()(0, 0);
-    }
-    benchmark::DoNotOptimize(checksum);
-  }
+  const GnssInsConfig c = filter_config();
+  for (auto _ : state)
+    benchmark::DoNotOptimize(run_hour(in, c, [diagonal](const GnssInsFilter& f) {
+      return diagonal ? f.covariance_diagonal()(GnssInsFilter::kPosition) : f.covariance()(0, 0);
+    }));
   state.SetLabel(diagonal ? "covariance_diagonal()" : "covariance()");
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * in.imu.size()));
 }
