@@ -8,6 +8,7 @@ add_executable(navcal_formats_tests
   ${CMAKE_CURRENT_LIST_DIR}/test_formats_json_text.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_formats_flat_json.cpp
   ${CMAKE_CURRENT_LIST_DIR}/test_formats_csv_columns.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/test_formats_csv_round_trip.cpp
 )
 target_link_libraries(navcal_formats_tests PRIVATE navcal::formats GTest::gtest_main)
 gtest_discover_tests(navcal_formats_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 30)

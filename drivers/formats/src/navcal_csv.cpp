@@ -5,6 +5,8 @@
 #include <cmath>
 #include <ostream>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include "navcal/core/units.hpp"
 #include "navcal/drivers/formats/time_tags.hpp"
@@ -42,6 +44,47 @@ void append_fixed(std::string& out, double v, int decimals) {
   std::string_view s(buf, static_cast<std::size_t>(p - buf));
   if (s.front() == '-' && s.find_first_not_of("-0.") == std::string_view::npos) s.remove_prefix(1);
   out.append(s);
+}
+
+/// The nine cells after the time tag of a navigation row, in the writer's
+/// units (degrees at the edge) and their fixed decimals; the heading in [0, 360).
+constexpr int kNavDecimals[9] = {10, 10, 4, 4, 4, 4, 7, 7, 7};
+
+std::array<double, 9> nav_cells(const core::NavEpoch& e) {
+  double h = core::rad_to_deg(e.heading_rad);
+  if (h == h) {
+    h = std::fmod(h, 360.0);
+    if (h < 0) h += 360.0;
+    if (h >= 359.99999995) h = 0.0;  // would print as 360.0000000
+  }
+  return {core::rad_to_deg(e.lat_rad), core::rad_to_deg(e.lon_rad), e.height_m,
+          e.v_enu_mps.x(),             e.v_enu_mps.y(),             e.v_enu_mps.z(),
+          h,                           core::rad_to_deg(e.pitch_rad), core::rad_to_deg(e.roll_rad)};
+}
+
+/// A navigation row's values (degrees, as read) into `e` (radians); the first
+/// column whose value is out of range, or kColumnCount when every one is in range.
+C nav_epoch_of(core::GpsTimeNs t, const std::array<double, NavcalCsvParser::kColumnCount>& v, core::NavSolution solution,
+               core::NavEpoch& e) {
+  static constexpr std::pair<C, double> kLimits[] = {
+      {C::kLat, 90.0}, {C::kLon, 180.0}, {C::kPitch, 90.0}, {C::kRoll, 180.0}, {C::kHeading, 360.0}};
+  for (const auto& [c, limit] : kLimits)
+    if (std::fabs(v[c]) > limit) return c;
+  e.t = t;
+  e.lat_rad = core::deg_to_rad(v[C::kLat]);
+  e.lon_rad = core::deg_to_rad(v[C::kLon]);
+  e.height_m = v[C::kHeight];
+  e.v_enu_mps = {v[C::kVe], v[C::kVn], v[C::kVu]};
+  if (v[C::kHeading] == v[C::kHeading]) {
+    double h = std::fmod(v[C::kHeading], 360.0);
+    if (h < 0) h += 360.0;
+    if (h >= 360.0) h = 0.0;
+    e.heading_rad = core::deg_to_rad(h);
+  }
+  e.pitch_rad = core::deg_to_rad(v[C::kPitch]);
+  e.roll_rad = core::deg_to_rad(v[C::kRoll]);
+  e.solution = solution;
+  return C::kColumnCount;
 }
 
 void append_time(std::string& out, core::GpsTimeNs t) {
@@ -160,13 +203,6 @@ CsvRow NavcalCsvParser::parse_line(std::string_view raw) {
       if (columns_[i] == c) return static_cast<int>(i) + 1;
     return 0;
   };
-  auto range = [&](C c, double limit) {
-    if (std::fabs(v[c]) > limit) {
-      row.fault = {ParseError::OutOfRange, field_of(c), kNames[c]};
-      return false;
-    }
-    return true;
-  };
   if (kind_ == CsvKind::Imu) {
     row.imu.device_time_ns = t;
     row.imu.gyro_radps = {core::dps_to_radps(v[C::kGx]), core::dps_to_radps(v[C::kGy]), core::dps_to_radps(v[C::kGz])};
@@ -175,54 +211,66 @@ CsvRow NavcalCsvParser::parse_line(std::string_view raw) {
     row.kind = CsvKind::Imu;
     return row;
   }
-  if (!range(C::kLat, 90.0) || !range(C::kLon, 180.0) || !range(C::kPitch, 90.0) || !range(C::kRoll, 180.0) ||
-      !range(C::kHeading, 360.0))
+  if (const C bad = nav_epoch_of(t, v, solution, row.nav); bad != C::kColumnCount) {
+    row.fault = {ParseError::OutOfRange, field_of(bad), kNames[bad]};
     return row;
-  core::NavEpoch& e = row.nav;
-  e.t = t;
-  e.lat_rad = core::deg_to_rad(v[C::kLat]);
-  e.lon_rad = core::deg_to_rad(v[C::kLon]);
-  e.height_m = v[C::kHeight];
-  e.v_enu_mps = {v[C::kVe], v[C::kVn], v[C::kVu]};
-  if (v[C::kHeading] == v[C::kHeading]) {
-    double h = std::fmod(v[C::kHeading], 360.0);
-    if (h < 0) h += 360.0;
-    if (h >= 360.0) h = 0.0;
-    e.heading_rad = core::deg_to_rad(h);
   }
-  e.pitch_rad = core::deg_to_rad(v[C::kPitch]);
-  e.roll_rad = core::deg_to_rad(v[C::kRoll]);
-  e.solution = solution;
   row.kind = CsvKind::Nav;
   return row;
 }
 
 void append_nav_csv_row(std::string& out, const core::NavEpoch& e, bool solution) {
   append_time(out, e.t);
-  const auto cell = [&](double v, int decimals) {
+  const std::array<double, 9> cells = nav_cells(e);
+  for (std::size_t i = 0; i < cells.size(); ++i) {
     out.push_back(',');
-    append_fixed(out, v, decimals);
-  };
-  cell(core::rad_to_deg(e.lat_rad), 10);
-  cell(core::rad_to_deg(e.lon_rad), 10);
-  cell(e.height_m, 4);
-  cell(e.v_enu_mps.x(), 4);
-  cell(e.v_enu_mps.y(), 4);
-  cell(e.v_enu_mps.z(), 4);
-  double h = core::rad_to_deg(e.heading_rad);
-  if (h == h) {
-    h = std::fmod(h, 360.0);
-    if (h < 0) h += 360.0;
-    if (h >= 359.99999995) h = 0.0;  // would print as 360.0000000
+    append_fixed(out, cells[i], kNavDecimals[i]);
   }
-  cell(h, 7);
-  cell(core::rad_to_deg(e.pitch_rad), 7);
-  cell(core::rad_to_deg(e.roll_rad), 7);
   if (solution) {
     out.push_back(',');
     if (e.solution != core::NavSolution::Unknown) out.append(core::to_string(e.solution));
   }
   out.push_back('\n');
+}
+
+double fixed_round_trip(double v, int decimals) {
+  static constexpr double kPow10[] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+  if (decimals < 0 || decimals >= static_cast<int>(std::size(kPow10)))
+    throw std::invalid_argument("fixed_round_trip: decimals must be within 0…15");
+  if (!(v == v)) return v;  // an empty cell, read as NaN
+  // v·10^d = p + err exactly (10^d is exact for d ≤ 22). Where p is below 2^52
+  // and its nearest integer n lies strictly within half a unit of v·10^d, n is
+  // the integer of the correctly rounded fixed text, and n / 10^d, one correctly
+  // rounded division of two exact doubles, is what from_chars reads from it.
+  // Ties and near-ties, and magnitudes beyond, go through the text itself.
+  const double scale = kPow10[decimals];
+  const double p = v * scale;
+  if (std::fabs(p) < 0x1p52) {
+    const double err = std::fma(v, scale, -p);
+    const double n = std::nearbyint(p);
+    if (std::fabs(p - n) + std::fabs(err) < 0.5) return n / scale + 0.0;  // + 0.0: "-0.00" is written as "0.00"
+  }
+  std::string text;
+  append_fixed(text, v, decimals);
+  if (text.empty()) return core::NavEpoch::kNaN;  // too long for a cell: written empty
+  double back = 0;
+  if (!detail::parse_double(text, back)) throw std::logic_error("fixed_round_trip: the writer wrote '" + text + "'");
+  return back;
+}
+
+std::optional<core::NavEpoch> nav_csv_round_trip(const core::NavEpoch& e) {
+  if (e.t < 0 || e.t / (core::kSecondsPerWeek * core::kNsPerSecond) > kMaxGpsWeek) return std::nullopt;
+  const std::array<double, 9> cells = nav_cells(e);
+  std::array<double, NavcalCsvParser::kColumnCount> v;
+  v.fill(core::NavEpoch::kNaN);
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    const double back = fixed_round_trip(cells[i], kNavDecimals[i]);
+    if (std::isinf(back)) return std::nullopt;  // the reader refuses "inf"
+    v[static_cast<std::size_t>(C::kLat) + i] = back;
+  }
+  core::NavEpoch out;
+  if (nav_epoch_of(e.t, v, e.solution, out) != C::kColumnCount) return std::nullopt;
+  return out;
 }
 
 void append_imu_csv_row(std::string& out, const core::ImuSample& s) {

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <span>
-#include <sstream>
 #include <tuple>
 #include <utility>
 #include <nlohmann/json.hpp>
@@ -14,7 +13,7 @@
 #include "navcal/core/record_compare.hpp"
 #include "navcal/core/uncertainty.hpp"
 #include "navcal/drivers/formats/navcal_csv.hpp"
-#include "navcal/drivers/formats/record_reader.hpp"
+#include "navcal/drivers/formats/time_tags.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/server/jobs/appearance.hpp"
 #include "navcal/server/jobs/record_export.hpp"
@@ -288,27 +287,25 @@ struct SimRunRecord {
   std::vector<core::NavEpoch> terminal, truth;
 };
 
-/// The epochs as `navcal analyze` reads them from the exported stream: through
-/// the navcal CSV writer and reader (0.1 mm, 0.1 mm/s, 1e-7°), in pieces, so
-/// that a job's results and an offline analysis of its exported streams agree
-/// to the last bit.
+/// The epochs as `navcal analyze` reads them from the exported stream (0.1 mm,
+/// 0.1 mm/s, 1e-7°): formats::nav_csv_round_trip is the navcal CSV writer and
+/// reader without the text, so a job's results and an offline analysis of its
+/// exported streams agree to the last bit.
 std::vector<core::NavEpoch> as_exported(const std::vector<core::NavEpoch>& epochs) {
-  constexpr std::size_t kPiece = 1 << 16;
   std::vector<core::NavEpoch> out;
   out.reserve(epochs.size());
-  for (std::size_t i = 0; i < epochs.size(); i += kPiece) {
-    std::ostringstream text;
-    const std::size_t n = std::min(kPiece, epochs.size() - i);
-    drivers::formats::write_nav_csv(text, std::span(epochs).subspan(i, n));
-    const auto back = drivers::formats::read_record(text.str(), drivers::formats::Format::Csv).nav;
-    if (back.size() != n) throw std::invalid_argument("the stream does not survive its CSV export (" + std::to_string(back.size()) +
-                                                      " of " + std::to_string(n) + " epochs read back)");
-    for (std::size_t k = 0; k < n; ++k) {
-      core::NavEpoch e = back[k];
-      e.host_steady_ns = epochs[i + k].host_steady_ns;  // not exported; not used by the comparison
-      e.host_system_ns = epochs[i + k].host_system_ns;
-      out.push_back(e);
-    }
+  for (const core::NavEpoch& e : epochs) {
+    auto back = drivers::formats::nav_csv_round_trip(e);
+    if (!back)
+      throw std::invalid_argument("the stream does not survive its CSV export: the epoch at " + std::to_string(e.t) +
+                                  " ns cannot be written or read back (a time tag outside GPS weeks 0…" +
+                                  std::to_string(drivers::formats::kMaxGpsWeek) + ", an infinite value or an angle out of range)");
+    if (!out.empty() && out.back().t == e.t)
+      throw std::invalid_argument("the stream does not survive its CSV export: two epochs at " + std::to_string(e.t) +
+                                  " ns, which its reader takes as one");
+    back->host_steady_ns = e.host_steady_ns;  // not exported; not used by the comparison
+    back->host_system_ns = e.host_system_ns;
+    out.push_back(*back);
   }
   return out;
 }

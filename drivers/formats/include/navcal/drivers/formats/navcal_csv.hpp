@@ -21,6 +21,7 @@
 #include <array>
 #include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -75,6 +76,21 @@ class NavcalCsvParser {
 /// Throws std::invalid_argument for a time tag before the GPS epoch.
 void append_nav_csv_row(std::string& out, const core::NavEpoch& e, bool solution = false);
 void append_imu_csv_row(std::string& out, const core::ImuSample& s);
+
+/// `v` as std::to_chars(fixed, decimals) writes it and std::from_chars reads it
+/// back, "-0.00" written as "0.00" (decimals 0…15; NaN stays NaN, ±inf stays
+/// ±inf, a value whose text would pass 63 characters is written empty and reads
+/// as NaN). Without the text where the result is certain: a few nanoseconds a
+/// value, with the text itself for ties, near-ties and values beyond 2^52 units.
+double fixed_round_trip(double v, int decimals);
+
+/// The epoch exactly as append_nav_csv_row writes it and NavcalCsvParser reads
+/// it back, without the text: every cell at its fixed decimals, the heading in
+/// [0, 360), the solution type kept, every field the CSV does not carry at its
+/// default. nullopt where the row cannot be written or the reader refuses it:
+/// a time tag before the GPS epoch or past week kMaxGpsWeek, an infinite value,
+/// an angle out of range. For reading a stored stream as its export reads.
+std::optional<core::NavEpoch> nav_csv_round_trip(const core::NavEpoch& e);
 
 /// Header + rows; the solution column when an epoch carries a solution type
 /// (other than Unknown).
