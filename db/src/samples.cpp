@@ -201,12 +201,15 @@ void decode_events_into(std::span<const std::uint8_t> payload, std::int64_t n_st
 
 /// Calls f(payload, n, block id) for each block of the stream whose span meets
 /// [t0, t1], in stored order: the blocks' spans select the candidates, the
-/// decoder then filters sample by sample.
+/// decoder then filters sample by sample. The stream is walked in seq order on
+/// its (job_id, stream, seq) index and the spans tested on each row ("+" keeps
+/// the planner off the span index, whose order would need every selected
+/// payload copied through a temporary sort and spilled to temporary files).
 template <class F>
 void each_block_in(Database& db, std::int64_t job_id, const std::string& stream, core::GpsTimeNs t0, core::GpsTimeNs t1, F f) {
   auto st = db.prepare(
       "SELECT id, n, payload FROM imu_blocks"
-      " WHERE job_id = ? AND stream = ? AND t_max_ns >= ? AND t_min_ns <= ? ORDER BY seq");
+      " WHERE job_id = ? AND stream = ? AND +t_max_ns >= ? AND +t_min_ns <= ? ORDER BY seq");
   st.bind(1, job_id).bind(2, stream).bind(3, t0).bind(4, t1);
   while (st.step()) f(st.col_blob_view(2), st.col_int(1), st.col_int(0));
 }
