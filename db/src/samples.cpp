@@ -320,17 +320,33 @@ std::int64_t SampleStore::count_imu(std::int64_t job_id, const std::string& stre
   });
 }
 
-std::string SampleStore::record_hash(std::int64_t job_id) const {
+std::string SampleStore::record_hash(std::int64_t job_id) const { return digest(job_id).record_sha256; }
+
+SampleStore::RecordDigest SampleStore::digest(std::int64_t job_id) const {
   return detail::with_purpose("hashing the raw record of job " + std::to_string(job_id), [&] {
-    detail::Sha256 h;
+    RecordDigest out;
+    detail::Sha256 record;
+    std::optional<detail::Sha256> stream;
+    const auto close = [&] {
+      if (stream) out.streams.back().sha256 = detail::to_hex(stream->finish());
+    };
     auto st = db_->prepare("SELECT stream, seq, payload FROM imu_blocks WHERE job_id = ? ORDER BY stream, seq");
     st.bind(1, job_id);
     while (st.step()) {
+      const std::string name = st.col_text(0);
+      if (out.streams.empty() || out.streams.back().name != name) {
+        close();
+        out.streams.push_back({name, ""});
+        stream.emplace();
+      }
       const auto payload = st.col_blob_view(2);
-      h.string(st.col_text(0)).i64_le(st.col_int(1)).u64_le(payload.size()).bytes(payload.data(), payload.size());
+      const std::int64_t seq = st.col_int(1);
+      for (detail::Sha256* h : {&record, &*stream})
+        h->string(name).i64_le(seq).u64_le(payload.size()).bytes(payload.data(), payload.size());
     }
-    const auto digest = h.finish();
-    return detail::to_hex(digest);
+    close();
+    out.record_sha256 = detail::to_hex(record.finish());
+    return out;
   });
 }
 
@@ -354,29 +370,19 @@ core::GpsTimeNs SampleStore::latest_time_ns(std::int64_t job_id, const std::stri
 std::vector<SampleStore::StreamSummary> SampleStore::streams(std::int64_t job_id) const {
   return detail::with_purpose("listing the streams of job " + std::to_string(job_id), [&] {
     std::vector<StreamSummary> out;
-    auto st = db_->prepare("SELECT stream, seq, n, payload FROM imu_blocks WHERE job_id = ? ORDER BY stream, seq");
+    auto st = db_->prepare("SELECT stream, SUM(n) FROM imu_blocks WHERE job_id = ? GROUP BY stream ORDER BY stream");
     st.bind(1, job_id);
-    std::optional<detail::Sha256> h;
-    auto close = [&] {
-      if (h) out.back().sha256 = detail::to_hex(h->finish());
-    };
-    while (st.step()) {
-      const std::string name = st.col_text(0);
-      if (out.empty() || out.back().name != name) {
-        close();
-        out.push_back({name, 0, "", StreamKind::Imu});
-        h.emplace();
-        const auto first = st.col_blob_view(3);
-        if (first.empty() || first[0] < 1 || first[0] > 3)
-          throw DbError("stream '" + name + "' of job " + std::to_string(job_id) + " has payload format " +
-                        (first.empty() ? std::string("(none)") : std::to_string(first[0])) + "; this navcal reads formats 1–3");
-        out.back().kind = static_cast<StreamKind>(first[0]);
-      }
-      const auto payload = st.col_blob_view(3);
-      h->string(name).i64_le(st.col_int(1)).u64_le(payload.size()).bytes(payload.data(), payload.size());
-      out.back().count += st.col_int(2);
+    while (st.step()) out.push_back({st.col_text(0), st.col_int(1), StreamKind::Imu});
+    for (auto& stream : out) {
+      // The format byte leads the payload: one byte of the stream's first block.
+      auto first = db_->prepare("SELECT substr(payload, 1, 1) FROM imu_blocks WHERE job_id = ? AND stream = ? ORDER BY seq LIMIT 1");
+      first.bind(1, job_id).bind(2, stream.name);
+      const auto format = first.step() ? first.col_blob_view(0) : std::span<const std::uint8_t>();
+      if (format.empty() || format[0] < 1 || format[0] > 3)
+        throw DbError("stream '" + stream.name + "' of job " + std::to_string(job_id) + " has payload format " +
+                      (format.empty() ? std::string("(none)") : std::to_string(format[0])) + "; this navcal reads formats 1–3");
+      stream.kind = static_cast<StreamKind>(format[0]);
     }
-    close();
     return out;
   });
 }

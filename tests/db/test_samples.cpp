@@ -123,7 +123,8 @@ TEST_F(SamplesTest, BadAppendsAreRefused) {
 
 /// SHA-256 of the job's record computed here, from the SQL table and the layout
 /// documented in repositories.hpp, without the library's hashing code.
-std::string recompute_record_hash(Database& db, std::int64_t job) {
+/// With `only`, the blocks of that stream alone.
+std::string recompute_record_hash(Database& db, std::int64_t job, const std::string& only = "") {
   crypto_hash_sha256_state h;
   crypto_hash_sha256_init(&h);
   auto le = [&](std::uint64_t v, int bytes) {
@@ -135,6 +136,7 @@ std::string recompute_record_hash(Database& db, std::int64_t job) {
   st.bind(1, job);
   while (st.step()) {
     const auto stream = st.col_text(0);
+    if (!only.empty() && stream != only) continue;
     const auto payload = st.col_blob(2);
     le(stream.size(), 4);
     crypto_hash_sha256_update(&h, reinterpret_cast<const unsigned char*>(stream.data()), stream.size());
@@ -276,6 +278,14 @@ TEST_F(SamplesTest, EventsRoundTripAndTheRecordHashCoversEveryStream) {
   EXPECT_EQ(back[0].t_ns, 100);
   EXPECT_EQ(back[0].json, ev[0].json);
   EXPECT_EQ(back[1].json, ev[1].json);
+  const auto digest = store.digest(job);
+  EXPECT_EQ(digest.record_sha256, h2) << "one pass gives the record's hash";
+  ASSERT_EQ(digest.streams.size(), 2u);
+  EXPECT_EQ(digest.streams[0].name, "operator");
+  EXPECT_EQ(digest.streams[0].sha256, recompute_record_hash(*db, job, "operator")) << "a stream's hash: its blocks alone";
+  EXPECT_EQ(digest.streams[1].name, "terminal.nav");
+  EXPECT_EQ(digest.streams[1].sha256, recompute_record_hash(*db, job, "terminal.nav"));
+  EXPECT_NE(digest.streams[0].sha256, digest.streams[1].sha256);
   const auto streams = store.streams(job);
   ASSERT_EQ(streams.size(), 2u);
   EXPECT_EQ(streams[0].name, "operator");

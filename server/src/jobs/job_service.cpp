@@ -2,12 +2,13 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <ctime>
-#include <sstream>
 #include <map>
+#include <sstream>
 #include <mutex>
 #include <thread>
 
@@ -803,10 +804,14 @@ const char* stream_kind_name(db::SampleStore::StreamKind k) {
 
 nlohmann::json JobService::streams(std::int64_t id) const {
   if (!impl_->jobs.get(id)) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
-  json out = {{"job_id", id}, {"record_sha256", impl_->samples.record_hash(id)}, {"streams", json::array()}};
-  for (const auto& s : impl_->samples.streams(id))
-    out["streams"].push_back({{"name", s.name}, {"kind", stream_kind_name(s.kind)}, {"count", s.count}, {"sha256", s.sha256},
-                              {"csv", s.name + ".csv"}});
+  const auto digest = impl_->samples.digest(id);
+  const auto summaries = impl_->samples.streams(id);
+  json out = {{"job_id", id}, {"record_sha256", digest.record_sha256}, {"streams", json::array()}};
+  for (const auto& s : summaries) {
+    const auto d = std::find_if(digest.streams.begin(), digest.streams.end(), [&](const auto& x) { return x.name == s.name; });
+    out["streams"].push_back({{"name", s.name}, {"kind", stream_kind_name(s.kind)}, {"count", s.count},
+                              {"sha256", d != digest.streams.end() ? d->sha256 : std::string()}, {"csv", s.name + ".csv"}});
+  }
   return out;
 }
 

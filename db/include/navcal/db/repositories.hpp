@@ -151,22 +151,32 @@ class SampleStore {
   ///   i64 t_ns, u32 byte length, that many bytes of UTF-8 JSON text.
   std::string record_hash(std::int64_t job_id) const;
 
-  /// One stream of a job's record: its sample count and the SHA-256 of its
-  /// blocks alone (record_hash's layout over that stream's blocks).
   /// What a stream holds, by its blocks' payload format.
   enum class StreamKind : std::uint8_t { Imu = 1, Nav = 2, Events = 3 };
+  /// One stream of a job's record: its sample count and kind.
   struct StreamSummary {
     std::string name;
     std::int64_t count = 0;
-    std::string sha256;
     StreamKind kind = StreamKind::Imu;  ///< from its first block (read_* refuse a stream of another kind)
   };
+  /// The record's SHA-256 (record_hash) and each stream's: record_hash's layout
+  /// over that stream's blocks alone. One pass over every payload.
+  struct RecordDigest {
+    struct Stream {
+      std::string name;
+      std::string sha256;
+    };
+    std::string record_sha256;
+    std::vector<Stream> streams;  ///< by name
+  };
+  RecordDigest digest(std::int64_t job_id) const;
   /// The latest device time tag of any sample of any job (0 for an empty store).
   core::GpsTimeNs latest_time_ns() const;
   /// The latest time tag of one stream of a job (0 when it has none): what a
   /// new recording on it must follow.
   core::GpsTimeNs latest_time_ns(std::int64_t job_id, const std::string& stream) const;
-  /// Every stream the job has recorded, by name.
+  /// Every stream the job has recorded, by name: counts from the blocks' rows,
+  /// kinds from each stream's first block; no other payload is read.
   std::vector<StreamSummary> streams(std::int64_t job_id) const;
 
  private:
