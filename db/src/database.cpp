@@ -217,6 +217,11 @@ std::shared_ptr<Database> Database::open(const std::string& path) {
   return db;
 }
 
+std::shared_ptr<Database> Database::reader_beside(const std::shared_ptr<Database>& db) {
+  if (!db) throw DbError("reader_beside: no database");
+  return is_memory_path(db->path()) ? db : open(db->path());
+}
+
 void Database::configure() {
   sqlite3_extended_result_codes(h_, 1);
   sqlite3_busy_timeout(h_, kBusyTimeoutMs);

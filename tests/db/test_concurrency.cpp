@@ -131,5 +131,24 @@ TEST_F(ConcurrencyTest, TwoConnectionsOnOneFileShareTheRecord) {
   EXPECT_TRUE(AuditLog(db2).verify());
 }
 
+TEST_F(ConcurrencyTest, AReaderBesideReadsWhileTheOwnConnectionIsHeld) {
+  const auto job = JobRepository(db).create("st1", "{}", "a");
+  SampleStore(db).append_imu(job, "imu", make_block(0, 50, 1'000, 1));
+  const auto reader = Database::reader_beside(db);
+  ASSERT_NE(reader.get(), db.get()) << "a file database gets a second connection";
+  within(60s, [&] {
+    // A Statement holds its connection: while one is open on `db` in this
+    // thread, another thread reads through the reader beside it, and the
+    // record appended on `db` is what it reads.
+    auto held = db->prepare("SELECT COUNT(*) FROM imu_blocks");
+    auto read = std::async(std::launch::async, [&] { return SampleStore(reader).count_imu(job, "imu"); });
+    ASSERT_EQ(read.wait_for(20s), std::future_status::ready) << "the reader waited for the other connection's statement";
+    EXPECT_EQ(read.get(), 50);
+    EXPECT_TRUE(held.step());
+  });
+  auto memory = Database::open(":memory:");
+  EXPECT_EQ(Database::reader_beside(memory).get(), memory.get()) << "no other connection sees an in-memory database";
+}
+
 }  // namespace
 }  // namespace navcal::db::test

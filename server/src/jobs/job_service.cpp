@@ -7,6 +7,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <ctime>
+#include <future>
 #include <map>
 #include <sstream>
 #include <mutex>
@@ -606,13 +607,19 @@ struct JobService::Impl {
         throw std::runtime_error("the job left 'running' while its station held it");
       current = "analysing";
       publish_job(job.id);
+      // The record is complete and append-only: its hash is taken on a second
+      // thread while the estimators read it (a whole first calibration: about
+      // 600 MB of payload, seconds of SHA-256).
+      auto hashing = std::async(std::launch::async, [reader = db::Database::reader_beside(db), id = job.id] {
+        return db::SampleStore(reader).record_hash(id);
+      });
       std::vector<db::ResultRow> rows;
       try {
         rows = analyse_job(db, job.id, req, st);
       } catch (const std::invalid_argument& e) {
         throw std::runtime_error(std::string("the analysis of the record failed: ") + e.what());
       }
-      const std::string hash = samples.record_hash(job.id);
+      const std::string hash = hashing.get();
       for (auto& r : rows) {
         r.job_id = job.id;
         r.record_hash = hash;

@@ -102,6 +102,11 @@ class Database {
   /// ":memory:" is allowed for tests. Throws DbError naming the path when the
   /// file cannot be opened, and when it was written by a newer schema version.
   static std::shared_ptr<Database> open(const std::string& path);
+  /// A second connection to `db`'s file, for a long read beside the work of
+  /// `db`'s own (a Statement holds its connection for its lifetime; in WAL mode
+  /// a reader on another connection neither waits for nor blocks the writer).
+  /// `db` itself for an in-memory database, which no other connection sees.
+  static std::shared_ptr<Database> reader_beside(const std::shared_ptr<Database>& db);
   ~Database();
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;
