@@ -104,6 +104,11 @@ std::shared_ptr<Station> virtual_station_entry(drivers::emulators::VirtualStatio
   // The fixture is owned by the virtual station: an aliasing pointer with no owner.
   st->fixture = std::shared_ptr<drivers::Fixture>(std::shared_ptr<void>(), &vs.fixture());
   st->validation_truth_json = validation_truth(vs.terminal().config()).dump();
+  // The runner paces the station: its virtual speed while a job uses its
+  // devices, real time while it idles (its idle physics, terminal and filter
+  // would otherwise take most of a core at 400×, beside the jobs' analyses).
+  vs.set_in_use(false);
+  st->devices_in_use = [&vs](bool in_use) { vs.set_in_use(in_use); };
   return st;
 }
 

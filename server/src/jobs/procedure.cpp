@@ -85,9 +85,16 @@ void BlockRecorder<T>::flush() {
 template class BlockRecorder<core::ImuSample>;
 template class BlockRecorder<core::NavEpoch>;
 
+void JobDevices::engage() {
+  if (in_use_) return;
+  if (station_.devices_in_use) station_.devices_in_use(true);
+  in_use_ = true;
+}
+
 drivers::Turntable& JobDevices::table() {
   if (!table_) {
     if (!station_.make_turntable) throw std::logic_error("station " + station_.id + " has no turntable");
+    engage();
     auto t = station_.make_turntable();
     t->connect();
     table_ = std::move(t);
@@ -98,6 +105,7 @@ drivers::Turntable& JobDevices::table() {
 drivers::TerminalLink& JobDevices::terminal() {
   if (!terminal_) {
     if (!station_.make_terminal) throw std::logic_error("station " + station_.id + " has no terminal link");
+    engage();
     auto t = station_.make_terminal();
     t->open();
     terminal_ = std::move(t);
@@ -113,6 +121,7 @@ drivers::Fixture& JobDevices::fixture() {
 drivers::NavSimulator& JobDevices::simulator() {
   if (!simulator_) {
     if (!station_.make_simulator) throw std::logic_error("station " + station_.id + " has no simulator");
+    engage();
     auto s = station_.make_simulator();
     s->connect();
     simulator_ = std::move(s);
@@ -124,6 +133,7 @@ drivers::TerminalControl& JobDevices::control() {
   if (!control_) {
     if (!station_.make_terminal_control)
       throw std::logic_error("station " + station_.id + " has no control link to the terminal");
+    engage();
     auto c = station_.make_terminal_control();
     c->connect();
     control_ = std::move(c);
@@ -135,6 +145,7 @@ drivers::TerminalControl& JobDevices::control() {
 drivers::EnvironmentSensor& JobDevices::environment() {
   if (!environment_) {
     if (!station_.make_environment_sensor) throw std::logic_error("station " + station_.id + " has no environment sensor");
+    engage();
     environment_ = station_.make_environment_sensor();
   }
   return *environment_;
@@ -174,6 +185,14 @@ void JobDevices::release() noexcept {
   if (terminal_) {
     terminal_->close();
     terminal_.reset();
+  }
+  if (in_use_) {
+    in_use_ = false;
+    try {
+      if (station_.devices_in_use) station_.devices_in_use(false);
+    } catch (...) {
+      // Pacing a virtual station's clock cannot fail in a way a job must hear of.
+    }
   }
 }
 

@@ -79,6 +79,8 @@ class JobDevices {
   std::unique_ptr<drivers::TerminalControl> control_;
   std::unique_ptr<drivers::EnvironmentSensor> environment_;
   bool control_changed_ = false;  ///< the job switched the terminal's IMU or output: restore them
+  bool in_use_ = false;           ///< Station::devices_in_use(true) was called, and not yet (false)
+  void engage();
 };
 
 /// A question put to a person; the job waits in `awaiting_operator` for the answer.

@@ -74,6 +74,10 @@ struct Station {
   /// none: the readings are then entered with the job or while it holds).
   std::function<std::unique_ptr<drivers::EnvironmentSensor>()> make_environment_sensor;
   EnvironmentLimits environment_limits;
+  /// Called with true when a job connects the first of the station's devices
+  /// and with false when it releases them (empty: nothing to do). A virtual
+  /// station runs its clock at its virtual speed only while a job uses it.
+  std::function<void(bool in_use)> devices_in_use;
   /// The terminal's raw IMU output rate [Hz], restored after a simulator item.
   double terminal_imu_rate_hz = 200;
 

@@ -9,6 +9,7 @@
 // navigates with is chosen over its SDK link, as on hardware. The virtual
 // fixture re-mounts the terminal on the plate when a procedure asks (a real
 // station prompts instead).
+#include <algorithm>
 #include <memory>
 #include <string>
 
@@ -62,6 +63,11 @@ class VirtualStation {
   void stop() noexcept;
 
   const VirtualStationConfig& config() const { return cfg_; }
+  /// The clock at the configured speed while a job uses the station, at real
+  /// time (or the configured speed, if slower) while it idles: an idle station
+  /// then costs 1/speed of the CPU, and its time still never goes backwards.
+  /// A station starts at its configured speed.
+  void set_in_use(bool in_use) { clock_->set_speed(in_use ? cfg_.speed : std::min(cfg_.speed, 1.0)); }
   const VirtualClock& clock() const { return *clock_; }
   TurntableEmulator& turntable() { return *turntable_; }
   VirtualTerminal& terminal() { return *terminal_; }
