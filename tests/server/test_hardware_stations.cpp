@@ -87,6 +87,10 @@ TEST(HardwareStations, AStationFromAFileRunsAJobAndPromptsTheMount) {
                                     {"environment", split(b.vs->environment_endpoint())}}}}};
   auto stations = app::hardware_stations_from_json(file.dump());
   ASSERT_EQ(stations.size(), 1u);
+  // Nothing paces a hardware station's devices: these virtual ones stand in
+  // for hardware, so they run at their speed throughout (the engine idles a
+  // virtual station at real time only through its own entry).
+  b.vs->set_in_use(true);
   ASSERT_TRUE(stations[0]->measured_g_mps2.has_value());
   b.service->add_station(stations[0]);
   const json listed = b.service->station("bench-1");
