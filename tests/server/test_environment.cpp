@@ -9,8 +9,10 @@
 #include "job_bench.hpp"
 
 #include <chrono>
+#include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "navcal/db/repositories.hpp"
 #include "navcal/drivers/device_error.hpp"
@@ -172,4 +174,42 @@ TEST(Environment, AStationWithoutASensorTakesEnteredReadings) {
   } catch (const server::jobs::Refusal& e) {
     EXPECT_EQ(e.kind(), server::jobs::RefusalKind::Conflict);
   }
+}
+
+// The runner paces a virtual station: at its speed while a job uses its
+// devices (here: holding for the air, the sensor connected), at real time
+// while it idles, and idle again on every way a job ends.
+TEST(Environment, AVirtualStationRunsAtItsSpeedOnlyWhileAJobUsesIt) {
+  std::mutex mu;
+  std::vector<bool> calls;
+  jobtest::JobBench b(kSpeed, {}, 39.9, {}, [&](server::jobs::Station& s) {
+    s.devices_in_use = [&, pace = s.devices_in_use](bool in_use) {
+      {
+        const std::lock_guard<std::mutex> lk(mu);
+        calls.push_back(in_use);
+      }
+      pace(in_use);
+    };
+  });
+  EXPECT_EQ(b.vs->clock().speed(), 1.0) << "an idle station runs at real time";
+  b.vs->environment().set(25.2, 50.0);
+  const std::int64_t id = b.service->create(json::parse(kBiasJob), "tester")["id"];
+  wait_state(b, id, "awaiting_operator");
+  EXPECT_EQ(b.vs->clock().speed(), kSpeed) << "a job holding for the air uses the station";
+  b.vs->environment().set(20.4, 50.0);
+  const json done = b.wait_finished(id, std::chrono::seconds(120));
+  ASSERT_EQ(done["state"], "done") << done.dump(2);
+  EXPECT_EQ(b.vs->clock().speed(), 1.0) << "idle again once the job has released its devices";
+
+  // A job cancelled while it holds leaves the station idle too.
+  b.vs->environment().set(25.2, 50.0);
+  const std::int64_t cancelled = b.service->create(json::parse(kBiasJob), "tester")["id"];
+  wait_state(b, cancelled, "awaiting_operator");
+  EXPECT_EQ(b.vs->clock().speed(), kSpeed);
+  b.service->cancel(cancelled, "tester");
+  const json c = b.wait_finished(cancelled, std::chrono::seconds(60));
+  ASSERT_EQ(c["state"], "cancelled") << c.dump(2);
+  EXPECT_EQ(b.vs->clock().speed(), 1.0);
+  const std::lock_guard<std::mutex> lk(mu);
+  EXPECT_EQ(calls, (std::vector<bool>{true, false, true, false})) << "once each way per job";
 }
