@@ -320,34 +320,48 @@ std::int64_t SampleStore::count_imu(std::int64_t job_id, const std::string& stre
   });
 }
 
-std::string SampleStore::record_hash(std::int64_t job_id) const { return digest(job_id).record_sha256; }
+namespace {
+
+/// record_hash's layout over every block of the job, in one pass; with
+/// `per_stream`, each stream's blocks hashed apart as well (a second SHA-256
+/// of every payload, which the record's hash alone does not need).
+SampleStore::RecordDigest hash_blocks(Database& db, std::int64_t job_id, bool per_stream) {
+  SampleStore::RecordDigest out;
+  detail::Sha256 record;
+  std::optional<detail::Sha256> stream;
+  const auto close = [&] {
+    if (stream) out.streams.back().sha256 = detail::to_hex(stream->finish());
+  };
+  auto st = db.prepare("SELECT stream, seq, payload FROM imu_blocks WHERE job_id = ? ORDER BY stream, seq");
+  st.bind(1, job_id);
+  while (st.step()) {
+    const std::string name = st.col_text(0);
+    const auto payload = st.col_blob_view(2);
+    const std::int64_t seq = st.col_int(1);
+    record.string(name).i64_le(seq).u64_le(payload.size()).bytes(payload.data(), payload.size());
+    if (!per_stream) continue;
+    if (out.streams.empty() || out.streams.back().name != name) {
+      close();
+      out.streams.push_back({name, ""});
+      stream.emplace();
+    }
+    stream->string(name).i64_le(seq).u64_le(payload.size()).bytes(payload.data(), payload.size());
+  }
+  close();
+  out.record_sha256 = detail::to_hex(record.finish());
+  return out;
+}
+
+}  // namespace
+
+std::string SampleStore::record_hash(std::int64_t job_id) const {
+  return detail::with_purpose("hashing the raw record of job " + std::to_string(job_id),
+                              [&] { return hash_blocks(*db_, job_id, false).record_sha256; });
+}
 
 SampleStore::RecordDigest SampleStore::digest(std::int64_t job_id) const {
-  return detail::with_purpose("hashing the raw record of job " + std::to_string(job_id), [&] {
-    RecordDigest out;
-    detail::Sha256 record;
-    std::optional<detail::Sha256> stream;
-    const auto close = [&] {
-      if (stream) out.streams.back().sha256 = detail::to_hex(stream->finish());
-    };
-    auto st = db_->prepare("SELECT stream, seq, payload FROM imu_blocks WHERE job_id = ? ORDER BY stream, seq");
-    st.bind(1, job_id);
-    while (st.step()) {
-      const std::string name = st.col_text(0);
-      if (out.streams.empty() || out.streams.back().name != name) {
-        close();
-        out.streams.push_back({name, ""});
-        stream.emplace();
-      }
-      const auto payload = st.col_blob_view(2);
-      const std::int64_t seq = st.col_int(1);
-      for (detail::Sha256* h : {&record, &*stream})
-        h->string(name).i64_le(seq).u64_le(payload.size()).bytes(payload.data(), payload.size());
-    }
-    close();
-    out.record_sha256 = detail::to_hex(record.finish());
-    return out;
-  });
+  return detail::with_purpose("hashing the raw record of job " + std::to_string(job_id),
+                              [&] { return hash_blocks(*db_, job_id, true); });
 }
 
 core::GpsTimeNs SampleStore::latest_time_ns() const {
