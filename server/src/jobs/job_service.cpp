@@ -9,8 +9,8 @@
 #include <ctime>
 #include <future>
 #include <map>
-#include <sstream>
 #include <mutex>
+#include <sstream>
 #include <thread>
 
 #include "navcal/core/units.hpp"
