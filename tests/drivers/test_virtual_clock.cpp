@@ -58,7 +58,11 @@ TEST(VirtualClock, ReadersNeverSeeTimeGoBackWhileTheSpeedChanges) {
         reads.fetch_add(1, std::memory_order_relaxed);
       }
     });
-  for (int i = 0; i < 2000; ++i) c.set_speed(i % 2 == 0 ? 1.0 : 400.0);
+  // At least 2000 changes, and on until the readers have read across them
+  // (on a loaded machine the readers may barely have started by then).
+  const auto limit = std::chrono::steady_clock::now() + 20s;
+  for (int i = 0; i < 2000 || (reads.load() < 20000 && std::chrono::steady_clock::now() < limit); ++i)
+    c.set_speed(i % 2 == 0 ? 1.0 : 400.0);
   stop = true;
   for (auto& t : readers) t.join();
   EXPECT_EQ(backwards.load(), 0) << "of " << reads.load() << " reads";
