@@ -13,7 +13,9 @@
 
 #include "http_test_bench.hpp"
 #include "navcal/api/json_mapping.hpp"
+#include "navcal/db/repositories.hpp"
 #include "navcal/db/webhooks.hpp"
+#include "navcal/server/jobs/job_request.hpp"
 #include "navcal/server/routes.hpp"
 #include "navcal/server/webhooks/dispatcher.hpp"
 #include "navcal/server/webhooks/protocol.hpp"
@@ -303,4 +305,49 @@ TEST_F(DispatcherTest, ARealJobsStateChangesReachTheReceiver) {
   for (const char* key : {"id", "station", "items", "params", "created_by", "created_at", "priority", "deviations"})
     EXPECT_EQ(first[key], now[key]) << key;
   for (auto it = now.begin(); it != now.end(); ++it) EXPECT_TRUE(first.contains(it.key())) << it.key();
+}
+
+// A job that the last process left running becomes `interrupted` when the
+// server starts again. That is a change of state like any other: audited once,
+// and the LIMS hears of it (previous_state null: this process never saw the job
+// run). Before, the job changed state in the database only.
+TEST_F(DispatcherTest, AJobInterruptedByARestartReachesTheReceiver) {
+  httptest::TempDir dir("webhooks-restart");
+  auto db = db::Database::open((dir.path / "navcal.db").string());
+  const std::string request =
+      server::jobs::parse_job_request(json::parse(httptest::kSmallJob), {}).to_json().dump();
+  std::int64_t id = 0;
+  {
+    db::JobRepository jobs(db);
+    id = jobs.create("virtual-1", request, "lims", 0);
+    ASSERT_TRUE(jobs.transition(id, "queued", "running", "recording"));
+  }
+  httptest::WebhookReceiver receiver({200});
+  db::WebhookRow w;
+  w.url = receiver.url();
+  w.events = {"job.state_changed"};
+  w.secret = wh::new_secret();
+  w.created_by = "root";
+  w = db::WebhookRepository(db).add(w);
+
+  server::EventBus events;
+  wh::Dispatcher dispatcher(db, events, fast({0ms}));
+  dispatcher.start();
+  server::jobs::JobService restarted(db, events);  // the next start of the server
+  const auto got = receiver.wait_for(1);
+  ASSERT_EQ(got.size(), 1u);
+  const json m = json::parse(got[0].body);
+  EXPECT_EQ(m["type"], "job.state_changed");
+  EXPECT_EQ(m["data"]["job"]["id"], id);
+  EXPECT_EQ(m["data"]["job"]["state"], "interrupted");
+  EXPECT_EQ(m["data"]["previous_state"], nullptr);
+  EXPECT_TRUE(verifies(got[0], w.secret));
+  {
+    auto st = db->prepare("SELECT COUNT(*) FROM audit_log WHERE action = 'job.interrupted' AND detail LIKE ?");
+    st.bind(1, "job " + std::to_string(id) + ":%");
+    ASSERT_TRUE(st.step());
+    EXPECT_EQ(st.col_int(0), 1);
+  }  // a statement holds the connection: let it go before the dispatcher stops
+  restarted.shutdown();
+  dispatcher.stop();
 }

@@ -662,8 +662,13 @@ struct JobService::Impl {
 };
 
 JobService::JobService(std::shared_ptr<db::Database> db, EventBus& events) : impl_(std::make_unique<Impl>(db, events)) {
-  for (auto id : impl_->jobs.mark_running_interrupted())
+  // Each job left running by the last process is interrupted now: audited and
+  // published like any change of state, so webhooks tell the LIMS.
+  for (auto id : impl_->jobs.mark_running_interrupted()) {
     spdlog::warn("job {} was running when the server stopped: marked interrupted (its partial record is kept)", id);
+    impl_->record("server", "job.interrupted", "job " + std::to_string(id) + ": navcal stopped while it was running");
+    impl_->publish_job(id);
+  }
 }
 
 JobService::~JobService() { shutdown(); }

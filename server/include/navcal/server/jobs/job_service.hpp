@@ -20,6 +20,9 @@ class Registers;  // registers.hpp
 
 class JobService {
  public:
+  /// Jobs the last process left running, awaiting the operator or analysing
+  /// become `interrupted` here, each audited and published as `job.updated`
+  /// (subscribe the webhook dispatcher first, so that the LIMS hears of them).
   JobService(std::shared_ptr<db::Database> db, EventBus& events);
   ~JobService();
 
