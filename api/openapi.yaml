@@ -477,6 +477,11 @@ paths:
         per credential (user or token) and kept in the database, so a replay works after
         a restart too; at most 10,000 are kept, the oldest forgotten first. A 5xx answer
         is not kept: retry it with the same key.
+
+        A job whose items need a device the station does not have (a station without
+        a simulator asked for `velocity`, or without a turntable for `bias`) is refused
+        with 400, `field` `/items`, and a detail naming each such item and what it lacks.
+        Position and attitude by the road method need no device of the station.
       parameters:
         - $ref: '#/components/parameters/CsrfToken'
         - name: Idempotency-Key

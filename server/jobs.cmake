@@ -2,6 +2,7 @@ target_sources(navcal_server PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/job_state.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/job_request.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/procedure.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/src/jobs/procedures.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/phases.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/table_procedures.cpp
   ${CMAKE_CURRENT_LIST_DIR}/src/jobs/appearance.cpp

@@ -20,18 +20,16 @@
 #include "navcal/drivers/device_error.hpp"
 #include "navcal/server/jobs/refusal.hpp"
 #include "navcal/server/jobs/analysis.hpp"
-#include "navcal/server/jobs/appearance.hpp"
 #include "navcal/server/jobs/phases.hpp"
 #include "navcal/server/jobs/job_request.hpp"
 #include "navcal/server/jobs/job_state.hpp"
 #include "navcal/server/jobs/procedure.hpp"
+#include "navcal/server/jobs/procedures.hpp"
 #include "navcal/server/jobs/record_export.hpp"
 #include "navcal/server/jobs/registers.hpp"
 #include "navcal/server/jobs/road.hpp"
 #include "navcal/server/jobs/pagination.hpp"
-#include "navcal/server/jobs/simulator_procedures.hpp"
 #include "navcal/server/jobs/station.hpp"
-#include "navcal/server/jobs/table_procedures.hpp"
 #include "navcal/core/uncertainty.hpp"
 
 namespace navcal::server::jobs {
@@ -97,10 +95,7 @@ json result_json(const db::ResultRow& r) {
 }
 
 /// The device time an item takes by its parameters [s]: for progress and the ETA.
-double planned_item_s(Item item, const JobRequest& req) {
-  if (is_road(req, item)) return 0.0;  // the drive happened elsewhere: no device time here
-  return is_simulator_item(item) ? planned_simulator_s(item, req) : planned_device_s(item, req);
-}
+double planned_item_s(Item item, const JobRequest& req) { return procedure_of(item).planned_s(req); }
 
 /// What the runner knows of the job it holds, for the plan and the ETA.
 struct LiveJob {
@@ -540,7 +535,7 @@ struct JobService::Impl {
       // job named in the request, or of this job's own table items, analysed
       // from the record so far (they run first); on the step's record.
       std::optional<core::ImuErrorModel> sim_imu;
-      auto imu_model = [&]() -> const core::ImuErrorModel& {
+      const SimulatorImu imu_model = [&]() -> const core::ImuErrorModel& {
         if (sim_imu) return *sim_imu;
         std::vector<db::ResultRow> rows;
         if (req.simulator.imu_from_job > 0) {
@@ -576,26 +571,7 @@ struct JobService::Impl {
         };
         // The road logs were taken elsewhere; the simulator checks before each of its runs.
         if (!is_road(req, item) && !runs_on_simulator(req, item)) check_environment(label);
-        switch (item) {
-          case Item::Appearance: run_appearance(ctx, item_progress); break;
-          case Item::ScaleFactor: run_scale_factor(ctx, req.scale_factor, item_progress); break;
-          case Item::Misalignment:
-            if (!misalignment_shares_scale_factor_steps(req)) run_misalignment(ctx, req.misalignment, item_progress);
-            break;
-          case Item::Bias: run_bias(ctx, req.bias, item_progress); break;
-          case Item::Accel: run_accel(ctx, req.accel, item_progress); break;
-          case Item::BiasStability: run_bias_stability(ctx, req.bias_stability, item_progress); break;
-          case Item::Velocity: run_velocity(ctx, req, imu_model(), item_progress); break;
-          case Item::Position:
-            if (is_road(req, item)) run_road(ctx, req, item, item_progress);
-            else run_position(ctx, req, imu_model(), item_progress);
-            break;
-          case Item::Attitude:
-            if (is_road(req, item)) run_road(ctx, req, item, item_progress);
-            else run_attitude(ctx, req, imu_model(), item_progress);
-            break;
-          case Item::OutageHold: run_outage_hold(ctx, req, imu_model(), item_progress); break;
-        }
+        procedure_of(item).run(ctx, req, imu_model, item_progress);
         done_s += item_s;
         update_live(rt, [&](LiveJob& l) { ++l.item_index; });
       }
@@ -692,9 +668,29 @@ void JobService::shutdown() noexcept {
     if (rt->runner.joinable()) rt->runner.join();
 }
 
+namespace {
+/// Refuses a job whose items need devices the station lacks, naming each.
+void refuse_missing_devices(const Station& station, const JobRequest& req) {
+  const auto missing = missing_devices(station, req);
+  if (missing.empty()) return;
+  std::string detail = "station " + station.id + " cannot run ";
+  for (std::size_t i = 0; i < missing.size(); ++i) {
+    detail += (i ? "; " : "") + std::string(to_string(missing[i].item)) + " (no ";
+    for (std::size_t d = 0; d < missing[i].devices.size(); ++d)
+      detail += (d ? ", no " : "") + std::string(to_string(missing[i].devices[d]));
+    detail += ")";
+  }
+  std::string has;
+  for (const auto& d : station.devices) has += (has.empty() ? "" : ", ") + d.kind + " " + d.protocol;
+  detail += "; its devices: " + (has.empty() ? std::string("none") : has) + ". Choose other items or another station";
+  throw Refusal(RefusalKind::Invalid, "Station lacks devices", detail, "/items");
+}
+}  // namespace
+
 nlohmann::json JobService::create(const nlohmann::json& body, const std::string& user) {
   if (!body.is_object()) throw Refusal(RefusalKind::Invalid, "Invalid job request", "the request body must be a JSON object");
   double limit_dps = 400;
+  std::shared_ptr<const Station> station;
   if (body.contains("station") && body["station"].is_string()) {
     std::lock_guard lk(impl_->m);
     auto it = impl_->stations.find(body["station"].get<std::string>());
@@ -703,9 +699,11 @@ nlohmann::json JobService::create(const nlohmann::json& body, const std::string&
       for (auto& [id, rt] : impl_->stations) ids += (ids.empty() ? "" : ", ") + id;
       throw Refusal(RefusalKind::NotFound, "Unknown station", "no station '" + body["station"].get<std::string>() + "' (stations: " + ids + ")", "/station");
     }
-    if (it->second->station->inner_rate_limit_radps > 0) limit_dps = core::radps_to_dps(it->second->station->inner_rate_limit_radps);
+    station = it->second->station;
+    if (station->inner_rate_limit_radps > 0) limit_dps = core::radps_to_dps(station->inner_rate_limit_radps);
   }
   const JobRequest req = parse_job_request(body, {limit_dps});
+  if (station) refuse_missing_devices(*station, req);
   JobRequest checked = req;
   if (req.terminal > 0) {
     const auto t = impl_->registers.terminal(req.terminal);
