@@ -6,6 +6,7 @@
 // figures to the last bit.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <set>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include "road_logs.hpp"
 #include "route_calls.hpp"
 #include "navcal/core/record_compare.hpp"
+#include "navcal/db/repositories.hpp"
 #include "navcal/drivers/formats/record_reader.hpp"
 #include "navcal/server/routes.hpp"
 
@@ -158,6 +160,35 @@ TEST_F(RoadMethod, TwoUploadedLogsAreAnalysedAsNavcalAnalyzeRoad) {
 
   // The record is closed once the job has finished acquiring.
   expect_problem(call("POST", base + "/uploads/reference", logs.reference), 409);
+}
+
+// A log is stored with its `uploads` event in one transaction: the runner,
+// which waits for both logs, sees a whole log or none of it. It used to store
+// block by block, and a runner that looked between two blocks analysed the
+// part already there ("the reference does not cover the terminal's span").
+TEST_F(RoadMethod, TheRunnerSeesAWholeLogOrNoneOfIt) {
+  const auto logs = roadtest::road_logs(12000, 0.4, -0.25, 0.15);
+  const std::int64_t id = create(kRoadJob);
+  const std::string base = "/api/v1/jobs/" + std::to_string(id);
+  wait_state(id, "awaiting_operator");
+  ASSERT_EQ(call("POST", base + "/uploads/terminal", logs.terminal).status, 201);
+
+  std::atomic<bool> uploaded{false};
+  std::set<std::int64_t> seen;
+  std::thread watcher([&] {
+    db::SampleStore store(bench_->db);
+    while (!uploaded.load()) seen.insert(store.count(id, "road.reference"));
+    seen.insert(store.count(id, "road.reference"));
+  });
+  const auto r = call("POST", base + "/uploads/reference", logs.reference);
+  uploaded = true;
+  watcher.join();
+  ASSERT_EQ(r.status, 201) << r.body;
+  const std::int64_t n = body_of(r)["epochs"];
+  for (const auto c : seen) EXPECT_TRUE(c == 0 || c == n) << "a part of the log was visible: " << c << " of " << n;
+  EXPECT_TRUE(seen.count(n));
+  const json done = wait_state(id, "done");
+  EXPECT_EQ(done["state"], "done") << done.dump(2);
 }
 
 TEST_F(RoadMethod, UploadsBeforeTheJobStartsAndRefusals) {

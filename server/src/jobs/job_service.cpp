@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "navcal/core/units.hpp"
+#include "navcal/db/database.hpp"
 #include "navcal/db/repositories.hpp"
 #include "navcal/drivers/formats/navcal_csv.hpp"
 #include "navcal/drivers/formats/record_reader.hpp"
@@ -994,9 +995,6 @@ nlohmann::json JobService::upload_road_log(std::int64_t id, const std::string& l
   } catch (const std::invalid_argument& e) {
     throw Refusal(RefusalKind::Invalid, "Unreadable log", e.what());
   }
-  constexpr std::size_t kBlock = 1000;
-  for (std::size_t i = 0; i < u.epochs.size(); i += kBlock)
-    impl_->samples.append_nav(id, stream, std::span(u.epochs).subspan(i, std::min(kBlock, u.epochs.size() - i)));
   json out = {{"job_id", id},
               {"log", log_id},
               {"stream", stream},
@@ -1014,7 +1012,18 @@ nlohmann::json JobService::upload_road_log(std::int64_t id, const std::string& l
   event["kind"] = "upload";
   event["by"] = user;
   const db::SampleStore::Event ev{gps_time_now_ns(), event.dump()};
-  impl_->samples.append_events(id, "uploads", std::span(&ev, 1));
+  {
+    // The log and its `uploads` event in one transaction: the runner, waiting
+    // for both logs, sees a whole log or none of it (it used to start on the
+    // first block committed), and a failure half-way leaves nothing behind
+    // that would refuse the retry as "already uploaded".
+    db::Database::Transaction tx(*impl_->db);
+    constexpr std::size_t kBlock = 1000;
+    for (std::size_t i = 0; i < u.epochs.size(); i += kBlock)
+      impl_->samples.append_nav(id, stream, std::span(u.epochs).subspan(i, std::min(kBlock, u.epochs.size() - i)));
+    impl_->samples.append_events(id, "uploads", std::span(&ev, 1));
+    tx.commit();
+  }
   impl_->record(user, "job.upload", "job " + std::to_string(id) + " " + log_id + " log: " + std::to_string(u.bytes) +
                                         " bytes, sha256 " + u.sha256 + ", " + std::to_string(u.epochs.size()) + " epochs");
   impl_->prompt_cv.notify_all();
