@@ -1,6 +1,7 @@
 // The environment of a calibration (SPEC §6.1: (20 ± 3) °C, 30 %–85 % RH): read
-// from the station's Modbus TCP transmitter before each item and simulator run
-// and recorded on the `environment` stream; outside the limits the job holds in
+// from the station's Modbus TCP transmitter before each item, step and
+// simulator run, and once a minute of device time while a step records, and
+// recorded on the `environment` stream; outside the limits the job holds in
 // awaiting_operator and continues once the air is back within them, and the
 // hold is a deviation of the job. A failed sensor is a deviation, not a failed
 // calibration; a station without a sensor takes readings entered by a person.
@@ -132,6 +133,46 @@ TEST(Environment, OutsideTheLimitsTheJobHoldsThenContinues) {
   ASSERT_EQ(ok["state"], "done");
   EXPECT_FALSE(has_deviation(ok, "environment")) << ok["deviations"].dump();
   EXPECT_EQ(environment_events(b, calm).size(), 1u);
+}
+
+// While a step records, the environment is read once a minute of device time.
+// An excursion is on the record (an `excursion` event and a deviation naming
+// the step); the step is not cut, and the job holds before the next step, not
+// only before the next item. Before, a 1 h static record saw no reading at all.
+TEST(Environment, AnExcursionDuringAStepIsRecordedAndHoldsBeforeTheNextStep) {
+  jobtest::JobBench b(kSpeed, {});
+  const std::int64_t id =
+      b.service->create(json::parse(R"({"station": "virtual-1", "items": ["bias"], "params": {"bias": {"dwell_s": 150, "settle_s": 0}}})"),
+                        "tester")["id"];
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (b.service->get(id)["message"].get<std::string>().find("recording the dwell at +z up, heading 0") == std::string::npos &&
+         std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  b.vs->environment().set(25.2, 50.0);
+  const json held = wait_state(b, id, "awaiting_operator", std::chrono::seconds(120));
+  const std::string m = held["message"];
+  EXPECT_NE(m.find("holding before bias at +z up, heading 90"), std::string::npos) << "before the next step: " << m;
+  EXPECT_TRUE(has_deviation(held, "environment: 25.2 °C")) << held["deviations"].dump();
+  const std::string d = held["deviations"].back();
+  EXPECT_NE(d.find("while step 0 was recorded"), std::string::npos) << held["deviations"].dump();
+  b.vs->environment().set(20.4, 50.0);
+  const json done = b.wait_finished(id, std::chrono::seconds(120));
+  ASSERT_EQ(done["state"], "done") << done.dump(2);
+  EXPECT_EQ(b.service->steps(id)["steps"].size(), 4u) << "the step the excursion fell in was kept whole";
+
+  int excursions = 0, holds = 0, during = 0;
+  for (const auto& e : environment_events(b, id)) {
+    if (e["kind"] == "excursion") {
+      ++excursions;
+      EXPECT_EQ(e["step"], 0);
+      EXPECT_NEAR(e["temperature_c"].get<double>(), 25.2, 0.01) << "as the transmitter gives it";
+    }
+    holds += e["kind"] == "hold";
+    during += e.contains("during");
+  }
+  EXPECT_EQ(excursions, 1) << "one per step, however many readings saw it";
+  EXPECT_EQ(holds, 1);
+  EXPECT_GE(during, 1);
 }
 
 TEST(Environment, AFailedSensorIsADeviationNotAFailedCalibration) {

@@ -486,14 +486,26 @@ struct JobService::Impl {
       }
       return entered;
     };
-    auto record_reading = [&](const Reading& r, const std::string& what) {
+    // Readings go on the stream when they change, and at least every 10 min
+    // (server time) while they do not: the record shows the environment
+    // throughout without a copy of the same reading before every step.
+    std::optional<Reading> last_recorded;
+    core::GpsTimeNs last_recorded_at = 0;
+    auto record_reading = [&](const Reading& r, const char* when, const std::string& what) {
+      const core::GpsTimeNs now = gps_time_now_ns();
+      if (last_recorded && last_recorded->first.temperature_c == r.first.temperature_c &&
+          last_recorded->first.humidity_pct == r.first.humidity_pct && last_recorded->second == r.second &&
+          now - last_recorded_at < 600 * core::kNsPerSecond)
+        return;
       record_event("environment", {{"kind", "reading"}, {"source", r.second}, {"temperature_c", r.first.temperature_c},
-                                   {"humidity_pct", r.first.humidity_pct}, {"before", what}});
+                                   {"humidity_pct", r.first.humidity_pct}, {when, what}});
+      last_recorded = r;
+      last_recorded_at = now;
     };
     auto check_environment = [&](const std::string& what) {
       auto r = read_environment();
       if (!r) return;
-      record_reading(*r, what);
+      record_reading(*r, "before", what);
       if (lim.admits(r->first)) return;
       const std::string why = reading_text(r->first) + " is outside " + limits_text + " (§6.1)";
       const auto t0 = gps_time_now_ns();
@@ -512,7 +524,7 @@ struct JobService::Impl {
         if (!now) break;  // the sensor failed and nothing was entered: recorded as a deviation already
         if (now->first.temperature_c != r->first.temperature_c || now->first.humidity_pct != r->first.humidity_pct ||
             now->second != r->second)
-          record_reading(*now, what);
+          record_reading(*now, "before", what);
         r = now;
         if (lim.admits(r->first)) break;
       }
@@ -525,9 +537,27 @@ struct JobService::Impl {
       jobs.add_deviation(job.id, "environment: held " + std::string(held) + " s before " + what + ": " + why);
       publish_job(job.id);
     };
+    std::optional<core::GpsTimeNs> watched_at;  // device time of the last reading while recording
+    int excursion_step = -1;                     // the step whose excursion is recorded already
+    auto watch_environment = [&](core::GpsTimeNs t, int step_seq) {
+      constexpr core::GpsTimeNs kEvery = 60 * core::kNsPerSecond;
+      if (watched_at && t >= *watched_at && t - *watched_at < kEvery) return;
+      watched_at = t;
+      const auto r = read_environment();
+      if (!r) return;
+      record_reading(*r, "during", "step " + std::to_string(step_seq));
+      if (lim.admits(r->first) || excursion_step == step_seq) return;
+      excursion_step = step_seq;
+      const std::string why = reading_text(r->first) + " is outside " + limits_text + " (§6.1)";
+      record_event("environment", {{"kind", "excursion"}, {"step", step_seq}, {"device_time_ns", t}, {"source", r->second},
+                                   {"temperature_c", r->first.temperature_c}, {"humidity_pct", r->first.humidity_pct}});
+      jobs.add_deviation(job.id, "environment: " + why + " while step " + std::to_string(step_seq) +
+                                     " was recorded (the step was not cut; the job holds before the next)");
+      publish_job(job.id);
+    };
     try {
       ProcedureContext ctx{job.id, st, devices, recorder, steps, samples, progress, check_continue, live, ask, await_operator,
-                           check_environment};
+                           check_environment, watch_environment};
       // A resumed job: the steps it completed before the interruption are kept and skipped.
       ctx.steps_done_before = static_cast<int>(steps.for_job(job.id).size());
       ctx.next_step_seq = 0;

@@ -221,6 +221,7 @@ void rate_step_phase(ProcedureContext& ctx, const RateStep& s, const PhaseProgre
   const std::string accelerating = orient + " up, accelerating to " + rate_label(s.rate_dps);
   const std::string recording = "recording " + where;
   const std::string turns_text = std::to_string(s.turns) + (s.turns == 1 ? " turn" : " turns");
+  if (ctx.check_environment) ctx.check_environment(std::string(to_string(s.item)) + " at " + where);
 
   progress(0.0, where + ": accelerating");
   ctx.table().run_rate(TableAxis::Inner, rate_radps, core::dps_to_radps(s.accel_dps2));
@@ -279,6 +280,7 @@ void dwell_phase(ProcedureContext& ctx, const Dwell& d, const PhaseProgress& pro
   const std::string where = orient + " up, heading " + heading_label(d.heading_deg);
   const std::string moving = "turning the table to " + where;
   const std::string recording = "recording the dwell at " + where;
+  if (ctx.check_environment) ctx.check_environment(std::string(to_string(d.item)) + " at " + where);
 
   // The table azimuth ψ is clockwise seen from above; the inner axis turns
   // counter-clockwise (right-handed about up), so its position is −ψ, taken at

@@ -213,6 +213,7 @@ core::ImuSample ProcedureContext::next_sample(const std::string& orientation) {
     if (!s) throw drivers::DeviceError(link.name(), terminal_silence(before, link.counters(), terminal_silence_ms));
   }
   recorder.add(*s);
+  if (watch_environment) watch_environment(s->device_time_ns, next_step_seq);
   if (live) {
     LiveSample l{*s, 0.0, orientation};
     try {

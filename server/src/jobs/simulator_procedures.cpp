@@ -173,6 +173,7 @@ void simulator_run_phase(ProcedureContext& ctx, const JobRequest& req, const cor
       if (cut_ns && n->t < *cut_ns) solution_before_cut = n->solution;
       nav_wall = Clock::now();
     }
+    if (ctx.watch_environment && any_truth) ctx.watch_environment(last_truth, ctx.next_step_seq);
     if (cut_ns && !cut_seen && last_truth >= *cut_ns) {
       cut_seen = true;
       progress(std::clamp(core::seconds_between(start, last_truth) / r.scenario_s, 0.0, 1.0), what + ": GNSS cut");

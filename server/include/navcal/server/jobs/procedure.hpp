@@ -120,11 +120,17 @@ struct ProcedureContext {
   /// second). Returns at once when it holds already. Throws JobCancelled /
   /// JobInterrupted while waiting.
   std::function<void(const std::string& what, const std::function<bool()>& ready)> await_operator;
-  /// Reads the environment before `what` (an item, a run) and records it on the
+  /// Reads the environment before `what` (an item, a step, a run) and records it on the
   /// `environment` stream; outside the station's limits the job holds
   /// (awaiting_operator) until it is back within them, and the hold is
   /// recorded as a deviation. Throws JobCancelled / JobInterrupted while holding.
   std::function<void(const std::string& what)> check_environment;
+  /// Watches the environment while a step records, by the device time `t` of
+  /// what arrives: a reading once per minute of device time, on the
+  /// `environment` stream when it changed; one outside the limits is recorded
+  /// as an excursion and a deviation naming the step (`step_seq`). It never
+  /// holds: a step in progress is not cut; the hold comes before the next.
+  std::function<void(core::GpsTimeNs t, int step_seq)> watch_environment;
   /// How long the terminal may stay silent (wall clock: a liveness check, never a duration).
   int terminal_silence_ms = 3000;
   /// The seq of the next step tagged on the record (unique within the job).
