@@ -154,7 +154,7 @@ TEST(Environment, AnExcursionDuringAStepIsRecordedAndHoldsBeforeTheNextStep) {
   EXPECT_NE(m.find("holding before bias at +z up, heading 90"), std::string::npos) << "before the next step: " << m;
   EXPECT_TRUE(has_deviation(held, "environment: 25.2 °C")) << held["deviations"].dump();
   const std::string d = held["deviations"].back();
-  EXPECT_NE(d.find("while step 0 was recorded"), std::string::npos) << held["deviations"].dump();
+  EXPECT_NE(d.find("during step 0 of the record"), std::string::npos) << held["deviations"].dump();
   b.vs->environment().set(20.4, 50.0);
   const json done = b.wait_finished(id, std::chrono::seconds(120));
   ASSERT_EQ(done["state"], "done") << done.dump(2);

@@ -551,8 +551,8 @@ struct JobService::Impl {
       const std::string why = reading_text(r->first) + " is outside " + limits_text + " (§6.1)";
       record_event("environment", {{"kind", "excursion"}, {"step", step_seq}, {"device_time_ns", t}, {"source", r->second},
                                    {"temperature_c", r->first.temperature_c}, {"humidity_pct", r->first.humidity_pct}});
-      jobs.add_deviation(job.id, "environment: " + why + " while step " + std::to_string(step_seq) +
-                                     " was recorded (the step was not cut; the job holds before the next)");
+      jobs.add_deviation(job.id, "environment: " + why + " during step " + std::to_string(step_seq) +
+                                     " of the record (the step was not cut; the job holds before the next)");
       publish_job(job.id);
     };
     try {

@@ -125,7 +125,7 @@ struct ProcedureContext {
   /// (awaiting_operator) until it is back within them, and the hold is
   /// recorded as a deviation. Throws JobCancelled / JobInterrupted while holding.
   std::function<void(const std::string& what)> check_environment;
-  /// Watches the environment while a step records, by the device time `t` of
+  /// Watches the environment while a step is under way, by the device time `t` of
   /// what arrives: a reading once per minute of device time, on the
   /// `environment` stream when it changed; one outside the limits is recorded
   /// as an excursion and a deviation naming the step (`step_seq`). It never
