@@ -442,8 +442,10 @@ struct JobService::Impl {
       leave_wait("done by the operator: " + what);
       publish_job(job.id);
     };
-    // The environment (§6.1), read before each item and simulator run; outside
-    // the station's limits the job holds until it is back within them.
+    // The environment (§6.1), read before each item, table step and simulator
+    // run (check_environment: outside the station's limits the job holds until
+    // it is back within them) and watched while a step is under way
+    // (watch_environment: an excursion is recorded, the hold comes before the next step).
     const EnvironmentLimits& lim = st.environment_limits;
     const auto reading_text = [](const drivers::EnvironmentReading& r) {
       char b[96];
