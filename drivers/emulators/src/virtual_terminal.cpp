@@ -6,8 +6,10 @@
 #include <atomic>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -391,6 +393,7 @@ struct VirtualTerminal::Impl {
   core::GpsTimeNs nav_next_out = 0;  ///< next output epoch on the navigation's time line
 
   std::atomic<bool> silent{false}, garbage{false}, garbage_only{false};
+  std::atomic<std::int64_t> link_delay_ns{0};  ///< the lagging-link fault (0 = off)
   std::atomic<std::uint64_t> sent{0}, slow_clients_dropped{0}, outbox_dropped{0};
 
   // ── hand-over to the io thread ──
@@ -406,6 +409,10 @@ struct VirtualTerminal::Impl {
   std::set<std::shared_ptr<Session>> sessions;
   std::set<std::shared_ptr<SdkSession>> sdk_sessions;
   std::atomic<int> bound_port{0}, bound_sdk_port{0};
+  /// Under the lagging-link fault: batches waiting for their time to go out, in order.
+  std::deque<std::pair<std::chrono::steady_clock::time_point, std::shared_ptr<const std::string>>> delayed;
+  boost::asio::steady_timer delay_timer{net.io()};
+  bool delay_timer_armed = false;
 
   // A client connection: receives every sentence, in order; its input is read
   // only to notice that it went away.
@@ -469,9 +476,36 @@ struct VirtualTerminal::Impl {
     }
     if (batch.empty()) return;
     auto buf = std::make_shared<const std::string>(std::move(batch));
+    const std::int64_t delay_ns = link_delay_ns.load();
+    if (delay_ns > 0 || !delayed.empty()) {
+      // Behind what is still held, so the order holds when the fault is cleared.
+      delayed.emplace_back(std::chrono::steady_clock::now() + std::chrono::nanoseconds(delay_ns), std::move(buf));
+      release_delayed();
+      return;
+    }
+    send_to_clients(buf);
+  }
+
+  void send_to_clients(const std::shared_ptr<const std::string>& buf) {
     // enqueue() may erase a session: iterate over a copy.
     const auto targets = sessions;
     for (const auto& s : targets) s->enqueue(buf);
+  }
+
+  /// Sends the held batches that are due and waits for the next one (io thread).
+  void release_delayed() {
+    const auto now = std::chrono::steady_clock::now();
+    while (!delayed.empty() && delayed.front().first <= now) {
+      send_to_clients(delayed.front().second);
+      delayed.pop_front();
+    }
+    if (delayed.empty() || delay_timer_armed) return;
+    delay_timer_armed = true;
+    delay_timer.expires_at(delayed.front().first);
+    delay_timer.async_wait([this](const boost::system::error_code& ec) {
+      delay_timer_armed = false;
+      if (!ec) release_delayed();
+    });
   }
 
   /// Feeding threads: never block on the network, only on this short lock.
@@ -778,6 +812,8 @@ struct VirtualTerminal::Impl {
       boost::system::error_code ignored;
       acceptor.close(ignored);
       sdk_acceptor.close(ignored);
+      delay_timer.cancel();  // what a lagging link still holds is lost with the link
+      delayed.clear();
       const auto all = sessions;
       for (const auto& s : all) s->begin_close();
       const auto sdk = sdk_sessions;
@@ -785,6 +821,8 @@ struct VirtualTerminal::Impl {
     });
     sessions.clear();  // the io thread is gone: safe to drop what is left
     sdk_sessions.clear();
+    delayed.clear();
+    delay_timer_armed = false;
     boost::system::error_code ignored;
     acceptor.close(ignored);
     sdk_acceptor.close(ignored);
@@ -876,5 +914,9 @@ void VirtualTerminal::set_nav_output_observer(std::function<void(const TerminalN
 void VirtualTerminal::set_silent(bool silent) { impl_->silent = silent; }
 void VirtualTerminal::set_garbage(bool garbage) { impl_->garbage = garbage; }
 void VirtualTerminal::set_garbage_only(bool garbage_only) { impl_->garbage_only = garbage_only; }
+void VirtualTerminal::set_link_delay(std::chrono::nanoseconds delay) {
+  if (delay.count() < 0) throw std::invalid_argument("virtual terminal: a link delay cannot be negative");
+  impl_->link_delay_ns = delay.count();
+}
 
 }  // namespace navcal::drivers::emulators

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "navcal/core/orientation.hpp"
@@ -147,6 +148,122 @@ void wait_for_rest(ProcedureContext& ctx, const std::string& orient, double time
 }
 
 
+/// The terminal's own view of where the table is: its output about and along
+/// the body axis that the step puts up, in blocks of at least 0.5 s and 20
+/// samples of device time. The table's status says where the table is *now*;
+/// the samples that arrive just after it may have been measured some time
+/// earlier (a lagging link: a converter's buffer, a busy network, or any link at
+/// high virtual speed, where 10 ms of wall time is 2 s of device time). A step's
+/// window opens only once these blocks show the table where the step wants it,
+/// steadily, for the settling time: then a lag cannot put samples of the
+/// acceleration, of the move or of the previous mounting into the window.
+class OwnView {
+ public:
+  /// `expect_radps`: the rate about up the step wants (its sign right-handed about
+  /// up), within `level_tol_radps`; two blocks in a row must agree within
+  /// `steady_tol_radps`. Each tolerance widens by four standard errors of the
+  /// block means, so a noisy gyro does not hold the window shut.
+  OwnView(const std::string& orient, double expect_radps, double level_tol_radps, double steady_tol_radps)
+      : axis_(core::vertical_body_axis(*core::parse_axis_up(orient))),
+        sign_(core::vertical_sign(*core::parse_axis_up(orient))),
+        orient_(orient),
+        expect_(expect_radps),
+        level_tol_(level_tol_radps),
+        steady_tol_(steady_tol_radps) {}
+
+  void add(const core::ImuSample& s) {
+    if (open_.n == 0) open_.t0 = s.device_time_ns;
+    const double w = sign_ * s.gyro_radps[axis_];
+    open_.n += 1;
+    open_.sum_w += w;
+    open_.sum_ww += w * w;
+    open_.sum_f += sign_ * s.accel_mps2[axis_];
+    if (open_.n >= kMinSamples && s.device_time_ns - open_.t0 >= kBlockNs) close_block();
+  }
+
+  /// The device time since which every block shows the table as wanted (the
+  /// start of the first of two agreeing blocks), or none.
+  std::optional<GpsTimeNs> steady_since() const { return since_; }
+
+  /// What the last block showed, against what the step wants (for the error).
+  std::string describe() const {
+    if (!last_) return "it gave fewer than " + std::to_string(kMinSamples) + " samples";
+    std::ostringstream o;
+    o.precision(4);
+    o << "its gyro about " << orient_ << " reads " << core::radps_to_dps(last_->mean_w) << " °/s (the step wants "
+      << core::radps_to_dps(expect_) << " ± " << core::radps_to_dps(level_tol_) << " °/s, steady within "
+      << core::radps_to_dps(steady_tol_) << " °/s), and the specific force along " << orient_ << " is " << last_->mean_f
+      << " m/s² (about +9.8 with " << orient_ << " up: is the terminal mounted so?)";
+    return o.str();
+  }
+
+ private:
+  static constexpr std::int64_t kBlockNs = 500'000'000;
+  static constexpr int kMinSamples = 20;
+  /// Gravity along up for an axis within 25° of the vertical.
+  static constexpr double kMinUpForce_mps2 = 0.9 * core::kStandardGravity_mps2;
+
+  struct Open {
+    GpsTimeNs t0 = 0;
+    int n = 0;
+    double sum_w = 0, sum_ww = 0, sum_f = 0;
+  };
+  struct Block {
+    GpsTimeNs t0 = 0;
+    double mean_w = 0, sem_w = 0, mean_f = 0;
+    bool as_wanted = false;
+  };
+
+  void close_block() {
+    Block b;
+    b.t0 = open_.t0;
+    const double n = open_.n;
+    b.mean_w = open_.sum_w / n;
+    b.sem_w = std::sqrt(std::max(0.0, open_.sum_ww / n - b.mean_w * b.mean_w) / (n - 1));
+    b.mean_f = open_.sum_f / n;
+    b.as_wanted = std::abs(b.mean_w - expect_) <= level_tol_ + 4 * b.sem_w && b.mean_f >= kMinUpForce_mps2;
+    const bool steady = last_ && last_->as_wanted && b.as_wanted &&
+                        std::abs(b.mean_w - last_->mean_w) <= steady_tol_ + 4 * std::hypot(b.sem_w, last_->sem_w);
+    if (!steady)
+      since_.reset();
+    else if (!since_)
+      since_ = last_->t0;
+    last_ = b;
+    open_ = {};
+  }
+
+  int axis_;
+  double sign_;
+  std::string orient_;
+  double expect_, level_tol_, steady_tol_;
+  Open open_;
+  std::optional<Block> last_;
+  std::optional<GpsTimeNs> since_;
+};
+
+/// Reads samples from `smp` on until the table has been at least `settle_s` past
+/// `t_status` (its status said it got there) and the terminal's own output has
+/// shown it there, steadily, for `settle_s` too; returns the sample that opens
+/// the window. Gives up, naming what the terminal shows, after 60 s more.
+core::ImuSample settle(ProcedureContext& ctx, const std::string& orient, OwnView& own, GpsTimeNs t_status,
+                       double settle_s, const std::string& where) {
+  constexpr double kGiveUp_s = 60;
+  const GpsTimeNs settle_ns = ns_from_s(settle_s);
+  core::ImuSample smp = ctx.next_sample(orient);
+  own.add(smp);
+  for (;;) {
+    const auto since = own.steady_since();
+    if (smp.device_time_ns >= t_status + settle_ns && since && smp.device_time_ns >= *since + settle_ns) return smp;
+    if (core::seconds_between(t_status, smp.device_time_ns) > settle_s + kGiveUp_s)
+      throw drivers::DeviceError(ctx.terminal().name(),
+                                 "its output did not show the table steady (" + where + ") within " +
+                                     std::to_string(static_cast<int>(kGiveUp_s)) +
+                                     " s of the table reporting it there: " + own.describe());
+    smp = ctx.next_sample(orient);
+    own.add(smp);
+  }
+}
+
 std::string heading_label(double deg) {
   std::ostringstream o;
   o << deg << "°";
@@ -246,10 +363,13 @@ void rate_step_phase(ProcedureContext& ctx, const RateStep& s, const PhaseProgre
                                                        table_silence(ctx));
   }
 
-  // Settle, then record exactly `turns` turns of device time.
+  // Settle, then record exactly `turns` turns of device time. The terminal's own
+  // output must show the rate within 10 % (its scale factor, the earth rate and
+  // its bias: ±0.1 °/s) and the table's rate stability (1e-3).
   progress(0.0, where + ": settling");
-  core::ImuSample smp = ctx.next_sample(orient);
-  while (smp.device_time_ns < t_at + ns_from_s(s.settle_s)) smp = ctx.next_sample(orient);
+  OwnView own(orient, rate_radps, 0.1 * std::abs(rate_radps) + core::dps_to_radps(0.1),
+              1e-3 * std::abs(rate_radps) + core::dps_to_radps(0.01));
+  core::ImuSample smp = settle(ctx, orient, own, t_at, s.settle_s, where);
 
   progress(0.0, where + ": recording " + turns_text);
   const GpsTimeNs t0 = smp.device_time_ns;
@@ -309,9 +429,12 @@ void dwell_phase(ProcedureContext& ctx, const Dwell& d, const PhaseProgress& pro
                                                        table_silence(ctx));
   }
 
+  // At rest by the terminal's own output: a tenth of the move rate tells rest from
+  // the move (the earth rate and any gyro's bias are far below it), and two
+  // blocks that agree tell it from the deceleration.
   progress(0.0, where + ": settling");
-  core::ImuSample smp = ctx.next_sample(orient);
-  while (smp.device_time_ns < t_in + ns_from_s(d.settle_s)) smp = ctx.next_sample(orient);
+  OwnView own(orient, 0.0, 0.1 * core::dps_to_radps(d.move_rate_dps), core::dps_to_radps(0.01));
+  core::ImuSample smp = settle(ctx, orient, own, t_in, d.settle_s, where);
 
   progress(0.0, recording);
   const GpsTimeNs t0 = smp.device_time_ns;

@@ -46,8 +46,10 @@ struct RateStep {
   double settle_s = 2;      ///< after at-rate, before recording
   double accel_dps2 = 50;
 };
-/// Accelerates to the rate, waits for at-rate and the settling time, records
-/// exactly `turns` turns and tags them as a `rate` step.
+/// Accelerates to the rate, waits for at-rate (by the table's status, then by
+/// the terminal's own output, which must show the rate steadily with the
+/// orientation up) and the settling time, records exactly `turns` turns and
+/// tags them as a `rate` step.
 void rate_step_phase(ProcedureContext& ctx, const RateStep& step, const PhaseProgress& progress);
 
 /// A static dwell at a table heading.
@@ -62,8 +64,10 @@ struct Dwell {
   double accel_dps2 = 50;
 };
 /// Turns the table to the heading (the nearest equivalent angle), waits for
-/// in-position and the settling time, records `dwell_s` at rest and tags it as
-/// a step of `kind` (four_position, six_position or static).
+/// in-position (by the table's status, then by the terminal's own output, which
+/// must show it at rest with the orientation up) and the settling time, records
+/// `dwell_s` at rest and tags it as a step of `kind` (four_position,
+/// six_position or static).
 void dwell_phase(ProcedureContext& ctx, const Dwell& dwell, const PhaseProgress& progress);
 
 }  // namespace navcal::server::jobs

@@ -32,6 +32,7 @@
 // (the simulator's thread) and the SDK (the io thread) may run concurrently;
 // they share one lock. Output is handed to the io thread and never blocks them.
 #include <Eigen/Core>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -130,6 +131,12 @@ class VirtualTerminal {
   /// wrong baud rate or output format looks like this. Junk is not counted in
   /// sentences_sent(). While silent, nothing is sent at all.
   void set_garbage_only(bool garbage_only);
+  /// Fault: a lagging link (a serial-to-Ethernet converter's buffer, a congested
+  /// network). Every byte reaches the clients `delay` of wall time after the
+  /// terminal sent it, in order; at virtual speed S that is S × delay of device
+  /// time, so a client that reads the table's status "now" sees samples from
+  /// that far back. 0 ends the fault (what is held still goes out at its time).
+  void set_link_delay(std::chrono::nanoseconds delay);
 
  private:
   struct Impl;
