@@ -1,6 +1,7 @@
 // End to end over loopback: VirtualTerminal (server) → TcpTerminalLink (client).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -462,4 +463,44 @@ TEST(VirtualTerminal, NoiseIsSeeded) {
   }
   EXPECT_GE(common, 20u);
   EXPECT_GE(differ, 15u);
+}
+
+// Guards against a restarted terminal repeating the noise of its last run: the
+// same seed powered on at another second draws other noise, so a job resumed
+// after a restart does not record the same noise twice (which the Type A of a
+// multi-position evaluation does not allow for). At rest, so the truth of the
+// n-th sample is the same in both runs and only the noise can differ.
+TEST(VirtualTerminal, APowerOnAtAnotherSecondDrawsOtherNoise) {
+  auto run = [](core::GpsTimeNs start) {
+    VirtualTerminalConfig c;
+    c.seed = 11;
+    c.imu.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.5);
+    VirtualTerminal vt(c);
+    vt.start();
+    TcpTerminalLinkConfig lc;
+    lc.port = vt.port();
+    TcpTerminalLink link(lc);
+    link.open();
+    Plate plate;
+    plate.t = start;
+    plate.rate_radps = 0;
+    std::vector<double> xs;
+    for (int i = 0; i < 200 && xs.empty(); ++i) {
+      plate.run(vt, 0.01);
+      if (auto s = link.next_imu(50ms)) xs.push_back(s->gyro_radps.x());
+    }
+    plate.run(vt, 0.2);
+    while (auto s = link.next_imu(300ms)) xs.push_back(s->gyro_radps.x());
+    return xs;
+  };
+  const auto a = run(kStart), again = run(kStart), later = run(kStart + 10 * core::kNsPerSecond);
+  const std::size_t n = std::min({a.size(), again.size(), later.size()});
+  ASSERT_GE(n, 20u);
+  std::size_t same_again = 0, same_later = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    same_again += a[i] == again[i];
+    same_later += a[i] == later[i];
+  }
+  EXPECT_EQ(same_again, n) << "the same seed and start give the same noise";
+  EXPECT_LE(same_later, 1u) << "a power-on 10 s later repeats the noise of the first";
 }

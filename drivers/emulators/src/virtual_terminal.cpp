@@ -345,6 +345,18 @@ struct OutputSettings {
   TerminalImuSource source = TerminalImuSource::Internal;
 };
 
+/// The noise seed of a power-on: the configured seed and the GPS second the
+/// terminal first senses, mixed (splitmix64's finaliser). A terminal started
+/// again draws new noise, as a real one does, instead of repeating the last
+/// run's sequence: a job resumed after a restart would otherwise record the
+/// same noise in two of its positions, which no Type A evaluation allows for.
+std::uint64_t power_on_seed(std::uint64_t seed, core::GpsTimeNs t) {
+  std::uint64_t z = seed ^ (static_cast<std::uint64_t>(t / core::kNsPerSecond) * 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
 }  // namespace
 
 struct VirtualTerminal::Impl {
@@ -379,6 +391,7 @@ struct VirtualTerminal::Impl {
   std::optional<OutputSettings> pending;
   core::AxisUp mount = core::AxisUp::PlusZ;
   core::ImuSynthesizer synth;
+  bool powered_on = false;  ///< the noise of this power-on is drawn (at the first motion step)
   TerminalNavigator navigator;
   std::function<void(const TerminalNavOutput&)> observer;
   std::mt19937_64 garbage_rng;
@@ -679,6 +692,10 @@ struct VirtualTerminal::Impl {
       return;
     }
     const core::GpsTimeNs t1 = m.t;
+    if (!powered_on) {
+      synth = core::ImuSynthesizer(cfg.imu, power_on_seed(cfg.seed, t1));
+      powered_on = true;
+    }
     core::GpsTimeNs t0 = t1 - std::llround(dt_ns_f);
     if (have_prev && std::llabs(t0 - prev_t1) <= kContinuityToleranceNs) t0 = prev_t1;
     else restart_accumulation(t0);

@@ -58,6 +58,9 @@ struct VirtualTerminalConfig {
   double latitude_rad = 0.0;          ///< the lab's latitude (earth rate, gravity; position when aligning without GNSS)
   double longitude_rad = 0.0;         ///< the lab's longitude (position when aligning without GNSS)
   double height_m = 0.0;
+  /// The noise of each power-on is drawn from this seed and the GPS second the
+  /// terminal first senses motion: the same start gives the same noise, a
+  /// restart new noise (as a real terminal's, which never repeats).
   std::uint64_t seed = 1;
   core::ImuErrorModel imu;            ///< the terminal's own IMU
   double temperature_c = 41.0;
