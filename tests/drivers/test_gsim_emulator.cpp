@@ -285,6 +285,35 @@ TEST(GsimEmulator, BinaryImuPortCarriesExactlyTheFeedsIncrements) {
   }
 }
 
+// Guards the epochs an IMU at the truth's rate shares with the truth (the
+// trajectory generated once for both): with a sync delay or none, its
+// increments are still exactly core::synthesize_imu's, on the grid shifted by
+// the delay, and the truth stream beside it is the generator's (checked in
+// test_gsim_simulator.cpp).
+TEST(GsimEmulator, AnImuAtTheTruthsRateIsExactlyCoresStreamWhateverItsSyncDelay) {
+  const core::Scenario sc = formats::scenario_from_json(kScenario, "test");
+  for (const double delay_s : {0.0, 700e-6}) {
+    SimImuConfig imu;
+    imu.format = SimImuFormat::Binary;
+    imu.rate_hz = 200;
+    // Values that survive the driver's JSON to the simulator bit for bit.
+    imu.model.gyro.bias_radps = Eigen::Vector3d(core::dph_to_radps(1.0), core::dph_to_radps(-2.0), core::dph_to_radps(0.5));
+    imu.model.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.05);
+    imu.model.accel.bias_mps2 = Eigen::Vector3d(1e-3, -2e-3, 5e-4);
+    imu.seed = 5;
+    imu.sync_delay_s = delay_s;
+    const ImuRun r = run_with_imu(imu, 500.0);
+    const auto ref = core::synthesize_imu(sc, 200.0, imu.model, imu.seed);
+    ASSERT_EQ(r.feed.size(), ref.size()) << "delay " << delay_s;
+    const auto delay_ns = std::llround(delay_s * 1e9);
+    for (std::size_t i = 0; i < ref.size(); ++i) {
+      ASSERT_EQ(r.feed[i].t, ref[i].t + delay_ns) << "delay " << delay_s << ", increment " << i;
+      ASSERT_EQ(r.feed[i].dtheta_rad, ref[i].dtheta_rad) << "delay " << delay_s << ", increment " << i;
+      ASSERT_EQ(r.feed[i].dv_mps, ref[i].dv_mps) << "delay " << delay_s << ", increment " << i;
+    }
+  }
+}
+
 TEST(GsimEmulator, GtimuImuPortWithZeroErrorsCarriesTheIdealIncrementsAndTheMounting) {
   SimImuConfig imu;  // zero error model, $GTIMU at 200 Hz
   // Sensor mounted turned 90° about body z: x_s = −y_b … (a rotation)

@@ -253,11 +253,50 @@ struct GsimEmulator::Impl {
   std::function<void(const core::NavEpoch&)> truth_handler;
 
   // ── simulator state (mu) ──
+  /// The scenario's epochs for the truth stream and for the IMU. At the same
+  /// rate they are the same epochs, generated once (the trajectory is most of
+  /// the producer's work) and handed to each stream in order from a short
+  /// queue, as the IMU may run an epoch ahead of the truth or behind it by its
+  /// sync delay; at different rates each stream has its own generator.
+  class Epochs {
+   public:
+    Epochs(const core::Scenario& s, double truth_rate, double imu_rate) : truth_gen_(s, truth_rate) {
+      if (imu_rate != truth_rate) imu_gen_.emplace(s, imu_rate);
+    }
+    bool next_truth(core::TruthEpoch& e) { return take(0, e); }
+    bool next_imu(core::TruthEpoch& e) { return imu_gen_ ? imu_gen_->next(e) : take(1, e); }
+
+   private:
+    /// The next epoch for stream `who` (0 truth, 1 IMU); false past the end.
+    bool take(int who, core::TruthEpoch& e) {
+      const std::size_t i = taken_[who] - base_;
+      if (i == queue_.size()) {
+        core::TruthEpoch next;
+        if (!truth_gen_.next(next)) return false;
+        queue_.push_back(next);
+      }
+      e = queue_[i];
+      ++taken_[who];
+      // A stream that is not shared takes from its own generator and never holds the queue.
+      const std::size_t both = imu_gen_ ? taken_[0] : std::min(taken_[0], taken_[1]);
+      while (!queue_.empty() && both > base_) {
+        queue_.pop_front();
+        ++base_;
+      }
+      return true;
+    }
+    core::TruthGenerator truth_gen_;
+    std::optional<core::TruthGenerator> imu_gen_;
+    std::deque<core::TruthEpoch> queue_;
+    std::size_t base_ = 0;
+    std::size_t taken_[2] = {0, 0};
+  };
+
   /// One armed or running scenario: the producer's working set.
   struct Run {
     Run(const core::Scenario& s, double truth_rate, const SimImuConfig& i, const SimGnssConfig& g)
-        : truth_gen(s, truth_rate), imu_gen(s, i.rate_hz), synth(i.model, i.seed), imu(i), gnss(g), gnss_noise(g.seed) {}
-    core::TruthGenerator truth_gen, imu_gen;
+        : epochs(s, truth_rate, i.rate_hz), synth(i.model, i.seed), imu(i), gnss(g), gnss_noise(g.seed) {}
+    Epochs epochs;
     core::ImuSynthesizer synth;
     SimImuConfig imu;
     SimGnssConfig gnss;
@@ -676,7 +715,7 @@ struct GsimEmulator::Impl {
     r->delay_ns = std::llround(ic.sync_delay_s * 1e9);
     const core::GpsTimeNs first_pps = (sc.start + core::kNsPerSecond - 1) / core::kNsPerSecond * core::kNsPerSecond;
     r->next_pps = first_pps <= r->end ? first_pps : kNever;
-    r->have_truth = r->truth_gen.next(r->truth);
+    r->have_truth = r->epochs.next_truth(r->truth);
     advance_imu(*r);  // skips epoch 0, which ends no interval
     {
       std::lock_guard lk(mu);
@@ -951,7 +990,7 @@ struct GsimEmulator::Impl {
 
   void advance_imu(Run& r) {
     for (;;) {
-      if (!r.imu_gen.next(r.imu_epoch)) {
+      if (!r.epochs.next_imu(r.imu_epoch)) {
         r.have_imu = false;
         return;
       }
@@ -1143,7 +1182,7 @@ struct GsimEmulator::Impl {
       r.produced = tmin;
       if (tt == tmin) {
         emit_truth(r);
-        r.have_truth = r.truth_gen.next(r.truth);
+        r.have_truth = r.epochs.next_truth(r.truth);
       } else if (ti == tmin) {
         emit_imu(r);
       } else {

@@ -337,7 +337,7 @@ struct TerminalNavigator::Impl {
     return s == core::NavSolution::RtkFixed || s == core::NavSolution::RtkFloat ? TerminalNavMode::Rtk : TerminalNavMode::Gnss;
   }
 
-  TerminalNavOutput output() const {
+  TerminalNavOutput output(bool with_sigmas) const {
     TerminalNavOutput o;
     o.mode = mode();
     if (phase != Phase::Navigating) {
@@ -354,13 +354,14 @@ struct TerminalNavigator::Impl {
       o.epoch.satellites = o.mode == TerminalNavMode::Inertial ? 0 : last_fix->satellites;
       o.epoch.pdop = last_fix->pdop;
     }
+    o.seconds_since_fix = filter->seconds_since_fix();
+    if (!with_sigmas) return o;
     const auto P = filter->covariance_diagonal();
     for (int i = 0; i < 3; ++i) {
       o.sigma_position_enu_m[i] = std::sqrt(std::max(0.0, P(core::GnssInsFilter::kPosition + i)));
       o.sigma_velocity_enu_mps[i] = std::sqrt(std::max(0.0, P(core::GnssInsFilter::kVelocity + i)));
       o.sigma_attitude_rad[i] = std::sqrt(std::max(0.0, P(core::GnssInsFilter::kAttitude + i)));
     }
-    o.seconds_since_fix = filter->seconds_since_fix();
     return o;
   }
 };
@@ -377,7 +378,7 @@ void TerminalNavigator::add_gnss(const GnssObservation& obs) {
   if (impl_->phase == Impl::Phase::Navigating) impl_->last_fix = obs;
 }
 TerminalNavMode TerminalNavigator::mode() const { return impl_->mode(); }
-TerminalNavOutput TerminalNavigator::output() const { return impl_->output(); }
+TerminalNavOutput TerminalNavigator::output(bool with_sigmas) const { return impl_->output(with_sigmas); }
 std::optional<core::GpsTimeNs> TerminalNavigator::time() const {
   if (impl_->phase == Impl::Phase::Navigating) return impl_->t;
   return impl_->have_time ? std::optional<core::GpsTimeNs>(impl_->t) : std::nullopt;

@@ -649,7 +649,8 @@ struct VirtualTerminal::Impl {
     if (active.source != from) return;
     if (active.format == TerminalOutputFormat::Gtimu || epoch % active.period_ns != 0) return;
     if (navigator.time() != epoch) return;  // the increment ending here was refused
-    const TerminalNavOutput o = navigator.output();
+    // $GPFPD carries no 1σ: they are worked out for #INSPVAXA and for an observer only.
+    const TerminalNavOutput o = navigator.output(observer || active.format != TerminalOutputFormat::Gpfpd);
     if (observer) observer(o);
     if (silent.load()) return;
     if (active.format == TerminalOutputFormat::Gpfpd) {

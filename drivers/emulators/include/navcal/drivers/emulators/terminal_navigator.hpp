@@ -125,7 +125,10 @@ class TerminalNavigator {
 
   TerminalNavMode mode() const;
   /// The state at the time of the last increment (and whether it is aligned).
-  TerminalNavOutput output() const;
+  /// Without `with_sigmas` the 1σ stay NaN: they take the covariance to the
+  /// increment's time, most of an output epoch's cost, and only some output
+  /// formats carry them.
+  TerminalNavOutput output(bool with_sigmas = true) const;
   /// Time of the last increment accepted; nullopt before the first.
   std::optional<core::GpsTimeNs> time() const;
   /// The filter once aligned (nullptr before).
