@@ -364,6 +364,15 @@ SampleStore::RecordDigest SampleStore::digest(std::int64_t job_id) const {
                               [&] { return hash_blocks(*db_, job_id, true); });
 }
 
+SampleStore::RecordExtent SampleStore::extent(std::int64_t job_id) const {
+  return detail::with_purpose("reading the extent of the raw record of job " + std::to_string(job_id), [&] {
+    auto st = db_->prepare("SELECT COUNT(*), COALESCE(MAX(id), 0) FROM imu_blocks WHERE job_id = ?");
+    st.bind(1, job_id);
+    st.step();
+    return RecordExtent{st.col_int(0), st.col_int(1)};
+  });
+}
+
 core::GpsTimeNs SampleStore::latest_time_ns() const {
   return detail::with_purpose("reading the latest time tag of the record store", [&] {
     auto st = db_->prepare("SELECT COALESCE(MAX(t_max_ns), 0) FROM imu_blocks");

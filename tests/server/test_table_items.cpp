@@ -12,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <span>
 #include <string>
 #include <thread>
 
@@ -160,6 +161,21 @@ TEST(JobRecord, StepsStreamsAndAWindowOfTheCsv) {
   EXPECT_EQ(streams["streams"][1]["name"], "terminal.imu");
   EXPECT_EQ(streams["streams"][1]["count"], db::SampleStore(b.db).count_imu(id, "terminal.imu"));
   EXPECT_NE(streams["streams"][1]["sha256"], streams["record_sha256"]) << "the record's hash covers both streams";
+  EXPECT_EQ(streams["record_sha256"], db::SampleStore(b.db).record_hash(id));
+  // Asked again, the digest comes from the cache, and is the same; once the
+  // record grows (a block appended, as a resumed job appends), it is taken anew.
+  EXPECT_EQ(b.service->streams(id), streams);
+  {
+    db::SampleStore store(b.db);
+    const db::SampleStore::Event note{steps.back()["t_end_ns"].get<std::int64_t>() + 1, R"({"note":"appended"})"};
+    store.append_events(id, "operator", std::span<const db::SampleStore::Event>(&note, 1));
+  }
+  const json grown = b.service->streams(id);
+  ASSERT_EQ(grown["streams"].size(), 3u) << grown.dump();
+  EXPECT_EQ(grown["streams"][1]["name"], "operator");
+  EXPECT_NE(grown["record_sha256"], streams["record_sha256"]);
+  EXPECT_EQ(grown["record_sha256"], db::SampleStore(b.db).record_hash(id));
+  EXPECT_EQ(grown["streams"][2]["sha256"], streams["streams"][1]["sha256"]) << "terminal.imu did not change";
 
   const auto lines = [](const std::string& csv) { return std::count(csv.begin(), csv.end(), '\n'); };
   const std::string all = b.service->stream_csv(id, "terminal.imu", std::numeric_limits<std::int64_t>::min(),

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <ctime>
+#include <deque>
 #include <future>
 #include <map>
 #include <mutex>
@@ -168,6 +169,38 @@ struct JobService::Impl {
   std::mutex upload_m;               ///< one road-log upload at a time
   std::map<std::string, std::unique_ptr<StationRuntime>> stations;
   std::atomic<bool> stopping{false};
+
+  /// The digests of the records last asked for (GET /jobs/{id}/streams), by
+  /// job, each with the record's extent when it was taken: hashing a first
+  /// calibration's record reads every payload, and a LIMS may poll.
+  struct CachedDigest {
+    db::SampleStore::RecordExtent extent;
+    db::SampleStore::RecordDigest digest;
+  };
+  static constexpr std::size_t kDigestCacheJobs = 32;
+  std::mutex digest_m;
+  std::map<std::int64_t, CachedDigest> digests;
+  std::deque<std::int64_t> digest_order;  ///< oldest first
+
+  db::SampleStore::RecordDigest digest_of(std::int64_t id) {
+    // The extent first: blocks appended while hashing make the next extent differ.
+    const auto extent = samples.extent(id);
+    {
+      std::lock_guard lk(digest_m);
+      if (auto it = digests.find(id); it != digests.end() && it->second.extent == extent) return it->second.digest;
+    }
+    auto digest = samples.digest(id);
+    std::lock_guard lk(digest_m);
+    if (digests.find(id) == digests.end()) {
+      digest_order.push_back(id);
+      if (digest_order.size() > kDigestCacheJobs) {
+        digests.erase(digest_order.front());
+        digest_order.pop_front();
+      }
+    }
+    digests[id] = {extent, digest};
+    return digest;
+  }
 
   Impl(std::shared_ptr<db::Database> d, EventBus& e)
       : db(d), events(e), jobs(d), steps(d), samples(d), results(d), audit(d), prompts(d),
@@ -847,7 +880,7 @@ const char* stream_kind_name(db::SampleStore::StreamKind k) {
 
 nlohmann::json JobService::streams(std::int64_t id) const {
   if (!impl_->jobs.get(id)) throw Refusal(RefusalKind::NotFound, "Unknown job", "no job " + std::to_string(id));
-  const auto digest = impl_->samples.digest(id);
+  const auto digest = impl_->digest_of(id);
   const auto summaries = impl_->samples.streams(id);
   json out = {{"job_id", id}, {"record_sha256", digest.record_sha256}, {"streams", json::array()}};
   for (const auto& s : summaries) {

@@ -170,6 +170,15 @@ class SampleStore {
     std::vector<Stream> streams;  ///< by name
   };
   RecordDigest digest(std::int64_t job_id) const;
+  /// How far a job's record reaches: its block count and its last block's id.
+  /// Blocks are only ever appended, so an equal extent means the same record
+  /// (and the same digest) without reading a payload.
+  struct RecordExtent {
+    std::int64_t blocks = 0;
+    std::int64_t last_block_id = 0;
+    bool operator==(const RecordExtent&) const = default;
+  };
+  RecordExtent extent(std::int64_t job_id) const;
   /// The latest device time tag of any sample of any job (0 for an empty store).
   core::GpsTimeNs latest_time_ns() const;
   /// The latest time tag of one stream of a job (0 when it has none): what a
