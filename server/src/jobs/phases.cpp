@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -241,17 +242,22 @@ class OwnView {
   std::optional<GpsTimeNs> since_;
 };
 
-/// Reads samples from `smp` on until the table has been at least `settle_s` past
+/// Reads samples on until the table has been at least `settle_s` past
 /// `t_status` (its status said it got there) and the terminal's own output has
 /// shown it there, steadily, for `settle_s` too; returns the sample that opens
-/// the window. Gives up, naming what the terminal shows, after 60 s more.
+/// the window. `table_holds` checks the table's status against each sample
+/// (a table that faults or leaves the rate or position fails the step naming
+/// the table, not the terminal). Gives up, naming what the terminal shows,
+/// after 60 s more.
 core::ImuSample settle(ProcedureContext& ctx, const std::string& orient, OwnView& own, GpsTimeNs t_status,
-                       double settle_s, const std::string& where) {
+                       double settle_s, const std::string& where,
+                       const std::function<void(const core::ImuSample&)>& table_holds) {
   constexpr double kGiveUp_s = 60;
   const GpsTimeNs settle_ns = ns_from_s(settle_s);
   core::ImuSample smp = ctx.next_sample(orient);
   own.add(smp);
   for (;;) {
+    table_holds(smp);
     const auto since = own.steady_since();
     if (smp.device_time_ns >= t_status + settle_ns && since && smp.device_time_ns >= *since + settle_ns) return smp;
     if (core::seconds_between(t_status, smp.device_time_ns) > settle_s + kGiveUp_s)
@@ -369,7 +375,12 @@ void rate_step_phase(ProcedureContext& ctx, const RateStep& s, const PhaseProgre
   progress(0.0, where + ": settling");
   OwnView own(orient, rate_radps, 0.1 * std::abs(rate_radps) + core::dps_to_radps(0.1),
               1e-3 * std::abs(rate_radps) + core::dps_to_radps(0.01));
-  core::ImuSample smp = settle(ctx, orient, own, t_at, s.settle_s, where);
+  const std::string settling = "settling at " + where;
+  core::ImuSample smp = settle(ctx, orient, own, t_at, s.settle_s, where, [&](const core::ImuSample& at) {
+    const drivers::AxisStatus ax = turning_status(ctx, at, settling).axis(TableAxis::Inner);
+    if (ax.fault) throw_axis_fault(ctx, ax, settling);
+    if (!ax.at_rate) throw drivers::DeviceError(ctx.table().name(), "inner axis left the at-rate window while " + settling);
+  });
 
   progress(0.0, where + ": recording " + turns_text);
   const GpsTimeNs t0 = smp.device_time_ns;
@@ -434,7 +445,13 @@ void dwell_phase(ProcedureContext& ctx, const Dwell& d, const PhaseProgress& pro
   // blocks that agree tell it from the deceleration.
   progress(0.0, where + ": settling");
   OwnView own(orient, 0.0, 0.1 * core::dps_to_radps(d.move_rate_dps), core::dps_to_radps(0.01));
-  core::ImuSample smp = settle(ctx, orient, own, t_in, d.settle_s, where);
+  const std::string settling = "settling at " + where;
+  core::ImuSample smp = settle(ctx, orient, own, t_in, d.settle_s, where, [&](const core::ImuSample& at) {
+    const drivers::AxisStatus ax = turning_status(ctx, at, settling).axis(TableAxis::Inner);
+    if (ax.fault) throw_axis_fault(ctx, ax, settling);
+    if (ax.moving || !ax.in_position)
+      throw drivers::DeviceError(ctx.table().name(), "inner axis left its position while " + settling);
+  });
 
   progress(0.0, recording);
   const GpsTimeNs t0 = smp.device_time_ns;
