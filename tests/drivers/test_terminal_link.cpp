@@ -429,29 +429,36 @@ TEST(VirtualTerminal, RejectsAnImpossibleConfig) {
   EXPECT_THROW(VirtualTerminal{c}, std::invalid_argument);
 }
 
+namespace {
+
+/// The gyro x output, by time tag, of a terminal with `seed` (and a noisy gyro)
+/// on `plate` for about a quarter of a second, as a client receives it.
+std::map<core::GpsTimeNs, double> noisy_gyro_x(std::uint64_t seed, Plate plate) {
+  VirtualTerminalConfig c;
+  c.seed = seed;
+  c.imu.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.5);
+  VirtualTerminal vt(c);
+  vt.start();
+  TcpTerminalLinkConfig lc;
+  lc.port = vt.port();
+  TcpTerminalLink link(lc);
+  link.open();
+  std::map<core::GpsTimeNs, double> xs;
+  for (int i = 0; i < 200 && xs.empty(); ++i) {
+    plate.run(vt, 0.01);
+    if (auto s = link.next_imu(50ms)) xs[s->device_time_ns] = s->gyro_radps.x();
+  }
+  plate.run(vt, 0.2);
+  while (auto s = link.next_imu(300ms)) xs[s->device_time_ns] = s->gyro_radps.x();
+  return xs;
+}
+
+}  // namespace
+
 // Guards determinism: the same seed and motion give the same noisy output at
 // the same epochs (the noise sequence follows the epochs, not the clients).
 TEST(VirtualTerminal, NoiseIsSeeded) {
-  auto run = [](std::uint64_t seed) {
-    VirtualTerminalConfig c;
-    c.seed = seed;
-    c.imu.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.5);
-    VirtualTerminal vt(c);
-    vt.start();
-    TcpTerminalLinkConfig lc;
-    lc.port = vt.port();
-    TcpTerminalLink link(lc);
-    link.open();
-    Plate plate;
-    std::map<core::GpsTimeNs, double> xs;
-    for (int i = 0; i < 200 && xs.empty(); ++i) {
-      plate.run(vt, 0.01);
-      if (auto s = link.next_imu(50ms)) xs[s->device_time_ns] = s->gyro_radps.x();
-    }
-    plate.run(vt, 0.2);
-    while (auto s = link.next_imu(300ms)) xs[s->device_time_ns] = s->gyro_radps.x();
-    return xs;
-  };
+  const auto run = [](std::uint64_t seed) { return noisy_gyro_x(seed, Plate{}); };
   const auto a = run(11), b = run(11), c = run(12);
   std::size_t common = 0, differ = 0;
   for (const auto& [t, x] : a) {
@@ -471,26 +478,12 @@ TEST(VirtualTerminal, NoiseIsSeeded) {
 // multi-position evaluation does not allow for). At rest, so the truth of the
 // n-th sample is the same in both runs and only the noise can differ.
 TEST(VirtualTerminal, APowerOnAtAnotherSecondDrawsOtherNoise) {
-  auto run = [](core::GpsTimeNs start) {
-    VirtualTerminalConfig c;
-    c.seed = 11;
-    c.imu.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.5);
-    VirtualTerminal vt(c);
-    vt.start();
-    TcpTerminalLinkConfig lc;
-    lc.port = vt.port();
-    TcpTerminalLink link(lc);
-    link.open();
+  const auto run = [](core::GpsTimeNs start) {
     Plate plate;
     plate.t = start;
     plate.rate_radps = 0;
-    std::vector<double> xs;
-    for (int i = 0; i < 200 && xs.empty(); ++i) {
-      plate.run(vt, 0.01);
-      if (auto s = link.next_imu(50ms)) xs.push_back(s->gyro_radps.x());
-    }
-    plate.run(vt, 0.2);
-    while (auto s = link.next_imu(300ms)) xs.push_back(s->gyro_radps.x());
+    std::vector<double> xs;  // in order: the n-th sample of each run has the same truth
+    for (const auto& [t, x] : noisy_gyro_x(11, plate)) xs.push_back(x);
     return xs;
   };
   const auto a = run(kStart), again = run(kStart), later = run(kStart + 10 * core::kNsPerSecond);

@@ -24,13 +24,7 @@ using nlohmann::json;
 
 namespace {
 
-core::GyroErrorModel gyro_truth() {
-  core::GyroErrorModel g;
-  g.scale_factor_error = {150e-6, -90e-6, 60e-6};
-  g.bias_radps = {core::dph_to_radps(2.0), core::dph_to_radps(-1.5), core::dph_to_radps(3.0)};
-  g.arw_radpsqrts = core::dpsh_to_radpssqrt(0.01);
-  return g;
-}
+using jobtest::gyro_truth;
 
 /// The sample's output about and along the body axis that is up.
 double up_rate_dps(const core::ImuSample& s, const std::string& orient) {

@@ -26,19 +26,7 @@ using nlohmann::json;
 
 namespace {
 
-core::GyroErrorModel gyro_truth() {
-  core::GyroErrorModel g;
-  g.scale_factor_error = {150e-6, -90e-6, 60e-6};
-  g.bias_radps = {core::dph_to_radps(2.0), core::dph_to_radps(-1.5), core::dph_to_radps(3.0)};
-  g.misalignment_rad(1, 0) = core::arcsec_to_rad(60);   // yx
-  g.misalignment_rad(2, 0) = core::arcsec_to_rad(-45);  // zx
-  g.misalignment_rad(0, 1) = core::arcsec_to_rad(30);   // xy
-  g.misalignment_rad(2, 1) = core::arcsec_to_rad(75);   // zy
-  g.misalignment_rad(0, 2) = core::arcsec_to_rad(-90);  // xz
-  g.misalignment_rad(1, 2) = core::arcsec_to_rad(36);   // yz
-  g.arw_radpsqrts = core::dpsh_to_radpssqrt(0.01);
-  return g;
-}
+using jobtest::gyro_truth;
 
 core::AccelErrorModel accel_truth() {
   core::AccelErrorModel a;
