@@ -10,10 +10,7 @@ Xoshiro256pp::Xoshiro256pp(std::uint64_t seed) {
   // yields an all-zero state.
   for (std::uint64_t& s : s_) {
     seed += 0x9E3779B97F4A7C15ull;
-    std::uint64_t z = seed;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    s = z ^ (z >> 31);
+    s = splitmix64_mix(seed);
   }
 }
 

@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "navcal/core/earth.hpp"
+#include "navcal/core/random.hpp"
 #include "navcal/core/units.hpp"
 #include "navcal/drivers/formats/nmea.hpp"
 #include "navcal/drivers/formats/nmea0183.hpp"
@@ -346,15 +347,12 @@ struct OutputSettings {
 };
 
 /// The noise seed of a power-on: the configured seed and the GPS second the
-/// terminal first senses, mixed (splitmix64's finaliser). A terminal started
+/// terminal first senses, mixed (SplitMix64's output function). A terminal started
 /// again draws new noise, as a real one does, instead of repeating the last
 /// run's sequence: a job resumed after a restart would otherwise record the
 /// same noise in two of its positions, which no Type A evaluation allows for.
 std::uint64_t power_on_seed(std::uint64_t seed, core::GpsTimeNs t) {
-  std::uint64_t z = seed ^ (static_cast<std::uint64_t>(t / core::kNsPerSecond) * 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
+  return core::splitmix64_mix(seed ^ (static_cast<std::uint64_t>(t / core::kNsPerSecond) * 0x9E3779B97F4A7C15ull));
 }
 
 }  // namespace

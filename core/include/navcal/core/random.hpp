@@ -22,6 +22,14 @@
 
 namespace navcal::core {
 
+/// SplitMix64's output function (Steele, Lea & Flood 2014): a bijective mix of
+/// 64 bits, so nearby inputs (a seed and a time, a seed + 1) give unrelated outputs.
+constexpr std::uint64_t splitmix64_mix(std::uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
 class Xoshiro256pp {
  public:
   using result_type = std::uint64_t;
