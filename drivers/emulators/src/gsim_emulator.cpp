@@ -263,11 +263,11 @@ struct GsimEmulator::Impl {
     Epochs(const core::Scenario& s, double truth_rate, double imu_rate) : truth_gen_(s, truth_rate) {
       if (imu_rate != truth_rate) imu_gen_.emplace(s, imu_rate);
     }
-    bool next_truth(core::TruthEpoch& e) { return take(0, e); }
+    bool next_truth(core::TruthEpoch& e) { return imu_gen_ ? truth_gen_.next(e) : take(0, e); }
     bool next_imu(core::TruthEpoch& e) { return imu_gen_ ? imu_gen_->next(e) : take(1, e); }
 
    private:
-    /// The next epoch for stream `who` (0 truth, 1 IMU); false past the end.
+    /// The next shared epoch for stream `who` (0 truth, 1 IMU); false past the end.
     bool take(int who, core::TruthEpoch& e) {
       const std::size_t i = taken_[who] - base_;
       if (i == queue_.size()) {
@@ -277,9 +277,7 @@ struct GsimEmulator::Impl {
       }
       e = queue_[i];
       ++taken_[who];
-      // A stream that is not shared takes from its own generator and never holds the queue.
-      const std::size_t both = imu_gen_ ? taken_[0] : std::min(taken_[0], taken_[1]);
-      while (!queue_.empty() && both > base_) {
+      while (!queue_.empty() && std::min(taken_[0], taken_[1]) > base_) {
         queue_.pop_front();
         ++base_;
       }
