@@ -219,6 +219,16 @@ struct ImuRun {
   std::vector<GnssObservation> fixes;
 };
 
+/// An error model whose values survive the driver's JSON to the simulator bit
+/// for bit, so the simulated IMU can be compared with core's exactly.
+core::ImuErrorModel wire_exact_model() {
+  core::ImuErrorModel m;
+  m.gyro.bias_radps = Eigen::Vector3d(core::dph_to_radps(1.0), core::dph_to_radps(-2.0), core::dph_to_radps(0.5));
+  m.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.05);
+  m.accel.bias_mps2 = Eigen::Vector3d(1e-3, -2e-3, 5e-4);
+  return m;
+}
+
 ImuRun run_with_imu(SimImuConfig imu, double speed, const std::string& scenario = kScenario) {
   Bench b(speed);
   ImuRun out;
@@ -253,9 +263,7 @@ TEST(GsimEmulator, BinaryImuPortCarriesExactlyTheFeedsIncrements) {
   SimImuConfig imu;
   imu.format = SimImuFormat::Binary;
   imu.rate_hz = 400;
-  imu.model.gyro.bias_radps = Eigen::Vector3d(core::dph_to_radps(1.0), core::dph_to_radps(-2.0), core::dph_to_radps(0.5));
-  imu.model.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.05);
-  imu.model.accel.bias_mps2 = Eigen::Vector3d(1e-3, -2e-3, 5e-4);
+  imu.model = wire_exact_model();
   imu.seed = 99;
   imu.sync_delay_s = 200e-6;
   const ImuRun r = run_with_imu(imu, 500.0);
@@ -296,10 +304,7 @@ TEST(GsimEmulator, AnImuAtTheTruthsRateIsExactlyCoresStreamWhateverItsSyncDelay)
     SimImuConfig imu;
     imu.format = SimImuFormat::Binary;
     imu.rate_hz = 200;
-    // Values that survive the driver's JSON to the simulator bit for bit.
-    imu.model.gyro.bias_radps = Eigen::Vector3d(core::dph_to_radps(1.0), core::dph_to_radps(-2.0), core::dph_to_radps(0.5));
-    imu.model.gyro.arw_radpsqrts = core::dpsh_to_radpssqrt(0.05);
-    imu.model.accel.bias_mps2 = Eigen::Vector3d(1e-3, -2e-3, 5e-4);
+    imu.model = wire_exact_model();
     imu.seed = 5;
     imu.sync_delay_s = delay_s;
     const ImuRun r = run_with_imu(imu, 500.0);
